@@ -1,0 +1,13 @@
+# python -m zoo.simulate out=DIR sensor=hdl64e frames=N seed=S
+# Writes one simulated sequence in KITTI odometry layout (velodyne/*.bin, calib.txt, poses/XX.txt).
+defaults:
+  - sensor: hdl64e
+  - data: synthetic
+  - paths: default
+  - hydra: default
+  - _self_
+
+out: ???
+frames: 20
+seed: 0
+sequence: "00"
