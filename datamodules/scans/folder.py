@@ -60,7 +60,7 @@ class FolderSequence(ScanSequence):
                 return read_poses(path, expected=len(self.files))
             except ValueError:
                 path.unlink()  # a damaged cache entry is recomputed, never trusted
-        poses = chain_poses(lambda i: self._read(i, np.eye(4)).points, len(self.files), self.icp,
+        poses = chain_poses(lambda i: self.load(i, np.eye(4)).points, len(self.files), self.icp,
                             desc=f"ICP poses {self.name}")
         path.parent.mkdir(parents=True, exist_ok=True)
         write_poses(path, poses)
@@ -71,8 +71,9 @@ class FolderSequence(ScanSequence):
 
     def __getitem__(self, index: int) -> Scan:
         index = self._check_index(index)
-        return self._read(index, self.poses[index])
+        return self.load(index, self.poses[index])
 
-    def _read(self, index: int, pose: np.ndarray) -> Scan:
+    def load(self, index: int, pose: np.ndarray) -> Scan:
+        """Frame `index` with the given pose (used before poses are known)."""
         points, intensity = read_frame(self.files[index])
         return make_scan(points, intensity, pose, self.sensor, str(self.files[index]))

@@ -38,8 +38,6 @@ def _prepare(points: np.ndarray, params: IcpParams) -> o3d.geometry.PointCloud:
     cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points.astype(np.float64)))
     cloud = cloud.voxel_down_sample(params.voxel)
     cloud.estimate_normals(o3d.geometry.KDTreeSearchParamHybrid(radius=3 * params.voxel, max_nn=30))
-    if params.method == "gicp":
-        cloud.estimate_covariances(o3d.geometry.KDTreeSearchParamHybrid(radius=3 * params.voxel, max_nn=30))
     return cloud
 
 
@@ -83,3 +81,11 @@ def motion_errors(estimated: Sequence[np.ndarray], exact: Sequence[np.ndarray]) 
     trans = np.linalg.norm(delta[:, :3, 3], axis=1)
     cos = np.clip((np.trace(delta[:, :3, :3], axis1=1, axis2=2) - 1) / 2, -1.0, 1.0)
     return trans, np.rad2deg(np.arccos(cos))
+
+
+def neighbour_share(points: np.ndarray, reference: np.ndarray, radius: float) -> float:
+    """Share of `points` with a point of `reference` within `radius` (both in one frame)."""
+    nns = o3d.core.nns.NearestNeighborSearch(o3d.core.Tensor(np.ascontiguousarray(reference, np.float64)))
+    nns.knn_index()
+    _, dist2 = nns.knn_search(o3d.core.Tensor(np.ascontiguousarray(points, np.float64)), 1)
+    return float((dist2.numpy()[:, 0] <= radius * radius).mean())

@@ -1,0 +1,70 @@
+import numpy as np
+import pytest
+
+from datamodules.errors import DataError
+from datamodules.scans import folder as folder_module
+from datamodules.scans.folder import FolderSequence
+from datamodules.scans.icp import IcpParams, motion_errors
+from datamodules.scans.io import write_bin
+from datamodules.scans.poses import read_poses, relative_to_first, write_poses
+from datamodules.scans.synthetic.sequence import SyntheticSequence
+
+
+@pytest.fixture(scope="module")
+def drive(tmp_path_factory):
+    """A simulated 6-frame drive written as a folder of .bin files, with its exact poses."""
+    root = tmp_path_factory.mktemp("drive")
+    seq = SyntheticSequence("hdl64e", seed=21, frames=6)
+    for i, scan in enumerate(seq):
+        write_bin(root / f"{i:04d}.bin", scan.points, scan.intensity)
+    return root, relative_to_first(seq.poses)
+
+
+def test_missing_and_empty_root(tmp_path):
+    with pytest.raises(DataError, match=r"no such directory \(data\.root\)"):
+        FolderSequence(tmp_path / "absent")
+    with pytest.raises(DataError, match="no frame files"):
+        FolderSequence(tmp_path)
+
+
+def test_poses_file_is_used(drive, tmp_path):
+    root, exact = drive
+    write_poses(tmp_path / "poses.txt", exact)
+    seq = FolderSequence(root, poses=tmp_path / "poses.txt")
+    np.testing.assert_allclose(seq.poses, exact, atol=1e-9)
+    np.testing.assert_allclose(seq[3].pose, exact[3], atol=1e-9)
+
+
+def test_poses_file_with_wrong_row_count(drive, tmp_path):
+    root, exact = drive
+    write_poses(tmp_path / "short.txt", exact[:4])
+    with pytest.raises(DataError, match=r"short\.txt: 4 poses for 6 frames"):
+        FolderSequence(root, poses=tmp_path / "short.txt").poses
+
+
+def test_icp_poses_match_exact_and_are_cached(drive, tmp_path, monkeypatch):
+    root, exact = drive
+    seq = FolderSequence(root, cache_dir=tmp_path, icp=IcpParams())
+    trans, rot = motion_errors(seq.poses, exact)
+    assert trans.mean() < 0.03 and rot.mean() < 0.1
+    assert seq.estimated_poses_file.is_file()
+    np.testing.assert_allclose(read_poses(seq.estimated_poses_file), seq.poses, atol=1e-9)
+
+    def fail(*args, **kwargs):
+        raise AssertionError("ICP ran again although its poses were cached")
+
+    monkeypatch.setattr(folder_module, "chain_poses", fail)
+    np.testing.assert_allclose(FolderSequence(root, cache_dir=tmp_path).poses, seq.poses)
+
+
+def test_icp_settings_are_validated():
+    with pytest.raises(DataError, match="data.icp.method"):
+        IcpParams(method="ndt")
+
+
+def test_real_hdl32e_pair_against_its_ground_truth(real_data, tmp_path):
+    pair = real_data / "hdl32e_pair"
+    seq = FolderSequence(pair, sensor="hdl32e", cache_dir=tmp_path)
+    relative = np.loadtxt(pair / "relative.txt")  # pose of 251371071 in the frame of 251370668
+    trans, rot = motion_errors(seq.poses, np.stack([np.eye(4), relative]))
+    assert trans[0] < 0.1 and rot[0] < 1.0

@@ -1,0 +1,35 @@
+"""`python -m zoo.bench [suites=[simulator,icp]]`: the project's benchmarks, figures as ratios to a
+baseline measured in the same run; writes metrics.json and report.md in the run directory."""
+from __future__ import annotations
+
+import platform
+
+import hydra
+import torch
+from omegaconf import DictConfig
+
+from datamodules.errors import DataError
+from zoo.app import clean_errors, write_outputs
+from zoo.benchmarks import icp, simulator
+
+SUITES = {"simulator": simulator.run, "icp": icp.run}
+
+
+@hydra.main(config_path="../conf", config_name="bench", version_base="1.3")
+@clean_errors
+def main(cfg: DictConfig) -> None:
+    unknown = [s for s in cfg.suites if s not in SUITES]
+    if unknown:
+        raise DataError(f"suites: unknown {unknown}; choose from {', '.join(SUITES)}")
+    machine = (f"{platform.processor() or platform.machine()}, {torch.get_num_threads()} threads, "
+               f"torch {torch.__version__}")
+    metrics, sections = {}, [f"# Benchmarks\n\nmachine: {machine}\n"]
+    for name in cfg.suites:
+        suite_metrics, section = SUITES[name](cfg[name], cfg.data)
+        metrics |= suite_metrics
+        sections.append(section)
+    write_outputs(cfg.paths.output_dir, metrics, "\n".join(sections))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,1 @@
+"""Benchmark suites of `python -m zoo.bench`; each `run(cfg)` returns (metrics, markdown section)."""
