@@ -1,5 +1,9 @@
 # KITTI odometry (sequences/XX, poses/XX.txt, calib.txt) or tracking (velodyne/XXXX, oxts/XXXX.txt) layout.
 # Splits follow the paper on KITTI tracking: sequences 0-9 for training, 10-19 for testing.
+defaults:
+  - _base
+  - _self_
+
 name: kitti
 root: ???
 layout: auto

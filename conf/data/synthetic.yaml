@@ -1,10 +1,14 @@
 # The built-in simulator (the default): every sequence is a seed; splits use disjoint seeds.
+defaults:
+  - _base
+  - _self_
+
 name: synthetic
 source:
   _target_: datamodules.scans.synthetic.sequence.SyntheticSequence
   _partial_: true
-  _convert_: all
   sensor: ${sensor}
+  _convert_: all
   frames: 20
   rate_hz: 10.0
   scene:

@@ -13,14 +13,13 @@ from pathlib import Path
 
 import numpy as np
 
+from datamodules.cache import DEFAULT_CACHE
 from datamodules.scans.files import frame_files
 from datamodules.scans.icp import IcpParams, chain_poses
 from datamodules.scans.io import read_frame
 from datamodules.scans.poses import read_poses, relative_to_first, write_poses
 from datamodules.scans.scan import Scan, make_scan
 from datamodules.scans.sequence import ScanSequence
-
-DEFAULT_CACHE = Path.home() / ".cache" / "lidar_zoo"
 
 
 class FolderSequence(ScanSequence):

@@ -1,0 +1,26 @@
+# Shared by every data config (included by synthetic.yaml, kitti.yaml, folder.yaml): the DataModule and
+# the extraction settings. Anything here that changes extracted content changes the cache directory.
+_target_: datamodules.datamodule.PatchPairDataModule
+_convert_: all
+cache_dir: ${paths.cache_dir}
+channels: [depth, intensity]     # ablation: [depth] or [intensity]
+batch_size: 32
+num_workers: 2
+keypoints:
+  radius: 1.0          # uniform-sampling leaf (m)
+  min_points: 100      # drop keypoints whose cube holds fewer points
+tracks:
+  frames: 5            # a keypoint must be tracked through this many frames
+  radius: 0.2          # nearest-point gate (m)
+  stride: 5            # a new tracking window every `stride` frames
+patch:
+  cube_size: 1.6       # edge of the cube (m), the paper's neighbourhood radius
+  resolution: 64
+  frame: view          # view | sensor
+  grid_factor: 1.0     # pre-aggregation cells per patch voxel per axis; 0 = exact
+pairs:
+  neg_per_pos: 6
+  negative_min_distance: 2.0
+  test_pairs: 100000
+  val_pairs: 10000
+  seed: 0

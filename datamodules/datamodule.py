@@ -1,0 +1,214 @@
+"""`PatchPairDataModule`: extraction into the cache in `prepare_data()`, memory-mapped pair datasets in
+`setup()`. Usable from Hydra (`conf/data/*.yaml`) and from plain Python:
+
+    dm = PatchPairDataModule(source=functools.partial(SyntheticSequence, frames=20),
+                             sequence_arg="seed", sequences={"train": [0, 1], "val": [2], "test": [3]})
+    dm.prepare_data(); dm.setup(); batch = next(iter(dm.train_dataloader()))
+
+Splits are by sequence, never by pair. A sequence entry is the value of the source's `sequence_arg`,
+or a mapping `{id: VALUE, span: [a, b]}` that keeps the frames from fraction a to fraction b of the
+sequence (so one folder can give train, val and test frames).
+"""
+from __future__ import annotations
+
+import functools
+import json
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import asdict
+from pathlib import Path
+
+import lightning as L
+import numpy as np
+from torch.utils.data import DataLoader
+from tqdm import tqdm
+
+from datamodules.cache import DEFAULT_CACHE, clear_temporaries, config_hash, load_arrays, save_arrays, write_json
+from datamodules.datasets import FixedPairs, PatchStore, TrainPairs
+from datamodules.errors import DataError
+from datamodules.extraction import extract_sequence
+from datamodules.keypoints import KeypointParams
+from datamodules.pairs import PairParams, evaluation_pairs, negative_pairs, positive_pairs
+from datamodules.patches import CHANNELS, PatchParams
+from datamodules.scans.sequence import ScanSequence
+from datamodules.scans.span import FrameSpan
+from datamodules.tracks import TrackParams
+
+SPLITS = ("train", "val", "test")
+
+
+class PatchPairDataModule(L.LightningDataModule):
+    """Patch pairs from any scan source; see the module docstring."""
+
+    def __init__(self, source: Callable[..., ScanSequence], sequences: Mapping[str, list],
+                 sequence_arg: str = "sequence", keypoints: dict | None = None, tracks: dict | None = None,
+                 patch: dict | None = None, pairs: dict | None = None,
+                 channels: tuple[str, ...] | list[str] = CHANNELS, cache_dir: str | Path | None = None,
+                 batch_size: int = 32, num_workers: int = 2, name: str = "data", **info):
+        """`info`: descriptive keys of the data config (root, poses, layout), kept for reports."""
+        super().__init__()
+        self.source, self.sequence_arg, self.name, self.info = source, sequence_arg, name, info
+        self.sequences = {split: list(sequences.get(split) or []) for split in SPLITS}
+        self.keypoints = KeypointParams(**(keypoints or {}))
+        self.tracks = TrackParams(**(tracks or {}))
+        self.patch = PatchParams(**(patch or {}))
+        self.pairs = PairParams(**(pairs or {}))
+        self.channels = tuple(channels)
+        if not self.channels or any(c not in CHANNELS for c in self.channels):
+            raise DataError(f"data.channels={list(self.channels)}: choose one or both of {list(CHANNELS)}")
+        self.batch_size, self.num_workers = batch_size, num_workers
+        self.cache_root = Path(cache_dir or DEFAULT_CACHE) / "patches"
+        self.stats: dict = {}
+
+    @property
+    def in_channels(self) -> int:
+        return len(self.channels)
+
+    def build(self, split: str) -> list[ScanSequence]:
+        """The scan sequences of `split`."""
+        out = []
+        for entry in self.sequences[split]:
+            if isinstance(entry, Mapping):
+                seq = self.source(**{self.sequence_arg: entry["id"]})
+                out.append(FrameSpan(seq, *entry["span"]) if entry.get("span") else seq)
+            else:
+                out.append(self.source(**{self.sequence_arg: entry}))
+        return out
+
+    def _description(self) -> dict:
+        source = self.source
+        target = source.func if isinstance(source, functools.partial) else source
+        kwargs = source.keywords if isinstance(source, functools.partial) else {}
+        return {"source": f"{target.__module__}.{target.__qualname__}",
+                "source_kwargs": {k: v for k, v in kwargs.items() if k != "cache_dir"},
+                "sequence_arg": self.sequence_arg, "sequences": self.sequences,
+                "keypoints": asdict(self.keypoints), "tracks": asdict(self.tracks),
+                "patch": asdict(self.patch), "pairs": asdict(self.pairs)}
+
+    @property
+    def cache_dir(self) -> Path:
+        """This config's cache directory."""
+        return self.cache_root / config_hash(self._description())
+
+    # ---- extraction -------------------------------------------------------------------------
+    def prepare_data(self) -> None:
+        """Extract every split into the cache, unless a valid cache exists; resumes finished parts."""
+        root = self.cache_dir
+        meta = self._valid_meta(root)
+        if meta is not None:
+            self.stats = meta["stats"]
+            return
+        root.mkdir(parents=True, exist_ok=True)
+        clear_temporaries(root)
+        start, stats = time.perf_counter(), {}
+        for split in SPLITS:
+            stats[split] = self._prepare_split(root, split)
+        stats["extraction_seconds"] = time.perf_counter() - start
+        write_json(root / "meta.json", {"complete": True, "description": self._description(), "stats": stats})
+        self.stats = stats
+
+    def _prepare_split(self, root: Path, split: str) -> dict:
+        parts, stats = [], {"sequences": 0, "keypoints": 0, "tracks": 0, "patches": 0}
+        for i, seq in enumerate(self.build(split)):
+            directory = root / split / f"{i:03d}"
+            loaded = load_arrays(directory)
+            if loaded is None:
+                bar = functools.partial(tqdm, desc=f"extract {split} {seq.name}", unit="window", leave=False)
+                ex = extract_sequence(seq, self.keypoints, self.tracks, self.patch, progress=bar)
+                save_arrays(directory, {"patches": ex.patches, "track": ex.track, "frame": ex.frame,
+                                        "world": ex.world}, {"name": seq.name, **ex.stats})
+                loaded = load_arrays(directory)
+            arrays, info = loaded
+            parts.append(arrays)
+            stats["sequences"] += 1
+            for key in ("keypoints", "tracks"):
+                stats[key] += info[key]
+            stats["patches"] += len(arrays["track"])
+            if "exact_agreement" in info:
+                stats.setdefault("exact_agreement", []).append(info["exact_agreement"])
+        if "exact_agreement" in stats:
+            stats["exact_agreement"] = float(np.mean(stats["exact_agreement"]))
+        if not parts:
+            return stats
+        track, world, group = _concat(parts)
+        positives = positive_pairs(track)
+        rng = np.random.default_rng([self.pairs.seed, SPLITS.index(split)])
+        if split == "train":
+            negatives = negative_pairs(track, world, group, len(positives) * self.pairs.neg_per_pos,
+                                       self.pairs.negative_min_distance, rng)
+            arrays = {"positives": positives, "negatives": negatives}
+        else:
+            count = self.pairs.test_pairs if split == "test" else self.pairs.val_pairs
+            pairs, labels = evaluation_pairs(positives, track, world, group, count,
+                                             self.pairs.negative_min_distance, rng)
+            arrays = {"pairs": pairs, "labels": labels, "positives": positives}
+        save_arrays(root / split / "pairs", arrays, {})
+        stats |= {"positives": len(positives), "pairs": len(arrays.get("pairs", arrays.get("negatives")))}
+        if split == "train":
+            stats["negatives"] = len(arrays["negatives"])
+        return stats
+
+    def _valid_meta(self, root: Path) -> dict | None:
+        try:
+            meta = json.loads((root / "meta.json").read_text())
+        except (OSError, json.JSONDecodeError):
+            return None
+        for split in SPLITS:
+            n = meta["stats"][split]["sequences"]
+            names = [f"{i:03d}" for i in range(n)] + (["pairs"] if n else [])
+            if any(load_arrays(root / split / name) is None for name in names):
+                print(f"cache {root}: {split} data missing or damaged; rebuilding what is needed")
+                (root / "meta.json").unlink()
+                return None
+        return meta
+
+    # ---- datasets ---------------------------------------------------------------------------
+    def store(self, split: str) -> PatchStore:
+        """The patches of `split` (after `prepare_data`)."""
+        n = self.stats.get(split, {}).get("sequences", 0)
+        dirs = [self.cache_dir / split / f"{i:03d}" for i in range(n)]
+        sizes = [load_arrays(d)[1]["shapes"]["track"][0] for d in dirs]
+        return PatchStore([d / "patches.npy" for d in dirs], sizes, self.channels)
+
+    def pair_arrays(self, split: str) -> dict[str, np.ndarray]:
+        loaded = load_arrays(self.cache_dir / split / "pairs")
+        if loaded is None:
+            raise DataError(f"data.sequences.{split} is empty or gave no tracks: nothing to load for {split}")
+        return loaded[0]
+
+    def setup(self, stage: str | None = None) -> None:
+        if not self.stats:
+            self.prepare_data()
+        self.datasets = {}
+        for split in SPLITS:
+            if self.stats.get(split, {}).get("tracks", 0) == 0:
+                continue
+            store, arrays = self.store(split), self.pair_arrays(split)
+            self.datasets[split] = (TrainPairs(store, arrays["positives"], arrays["negatives"]) if split == "train"
+                                    else FixedPairs(store, arrays["pairs"], arrays["labels"]))
+
+    def _loader(self, split: str, shuffle: bool) -> DataLoader:
+        if split not in self.datasets:
+            raise DataError(f"data.sequences.{split}: no {split} data in this config (no sequences or no "
+                            "tracks); give it sequences")
+        return DataLoader(self.datasets[split], batch_size=self.batch_size, shuffle=shuffle,
+                          num_workers=self.num_workers, persistent_workers=self.num_workers > 0,
+                          drop_last=shuffle)
+
+    def train_dataloader(self) -> DataLoader:
+        return self._loader("train", shuffle=True)
+
+    def val_dataloader(self) -> DataLoader:
+        return self._loader("val", shuffle=False)
+
+    def test_dataloader(self) -> DataLoader:
+        return self._loader("test", shuffle=False)
+
+
+def _concat(parts: list[dict[str, np.ndarray]]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Split-wide track ids (made unique across sequences), world points and sequence index."""
+    offsets = np.cumsum([0] + [int(p["track"].max()) + 1 if len(p["track"]) else 0 for p in parts])
+    track = np.concatenate([np.asarray(p["track"]) + o for p, o in zip(parts, offsets)])
+    world = np.concatenate([np.asarray(p["world"], np.float64) for p in parts])
+    group = np.concatenate([np.full(len(p["track"]), i) for i, p in enumerate(parts)])
+    return track, world, group

@@ -1,0 +1,79 @@
+"""Torch datasets over the cache: a patch store and the two kinds of pair items."""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch.utils.data import Dataset
+
+from datamodules.patches import decode
+
+
+class PatchStore:
+    """The patches of one split, spread over per-sequence memory-mapped files, by global index.
+
+    Files are opened lazily in each process, so DataLoader workers map them instead of copying them.
+    """
+
+    def __init__(self, files: list[Path], sizes: list[int], channels: tuple[str, ...]):
+        self.files, self.channels = files, channels
+        self.offsets = np.r_[0, np.cumsum(sizes)].astype(np.int64)
+        self._maps: list[np.ndarray] | None = None
+        self._pid: int | None = None
+
+    def __len__(self) -> int:
+        return int(self.offsets[-1])
+
+    def codes(self, index: np.ndarray) -> np.ndarray:
+        """uint8 patches (len(index), 2, R, R) of the given global indices."""
+        if self._pid != os.getpid():
+            self._maps = [np.load(f, mmap_mode="r", allow_pickle=False) for f in self.files]
+            self._pid = os.getpid()
+        index = np.asarray(index, np.int64)
+        part = np.searchsorted(self.offsets, index, side="right") - 1
+        out = np.empty((len(index), *self._maps[0].shape[1:]), np.uint8)
+        for p in np.unique(part):
+            sel = part == p
+            out[sel] = self._maps[p][index[sel] - self.offsets[p]]
+        return out
+
+    def __getitem__(self, index: np.ndarray) -> torch.Tensor:
+        """Decoded float32 patches (len(index), C, R, R) with the selected channels."""
+        return torch.from_numpy(decode(self.codes(index), self.channels))
+
+    def __getstate__(self) -> dict:
+        return {**self.__dict__, "_maps": None, "_pid": None}
+
+
+class TrainPairs(Dataset):
+    """Item n: negative pair n and positive pair n // neg_per_pos — every batch is balanced, and an
+    epoch is one pass over the negatives. Returns (a, b, label) with a, b (2, C, R, R), label [1, 0]."""
+
+    def __init__(self, store: PatchStore, positives: np.ndarray, negatives: np.ndarray):
+        self.store, self.positives, self.negatives = store, positives, negatives
+        self.ratio = max(1, len(negatives) // max(1, len(positives)))
+
+    def __len__(self) -> int:
+        return len(self.negatives)
+
+    def __getitem__(self, n: int):
+        pos = self.positives[min(n // self.ratio, len(self.positives) - 1)]
+        neg = self.negatives[n]
+        patches = self.store[np.array([pos[0], neg[0], pos[1], neg[1]])]
+        return patches[:2], patches[2:], torch.tensor([1, 0])
+
+
+class FixedPairs(Dataset):
+    """A fixed evaluation set: item n is pair n, (a, b, label) with a, b (1, C, R, R), label (1,)."""
+
+    def __init__(self, store: PatchStore, pairs: np.ndarray, labels: np.ndarray):
+        self.store, self.pairs, self.labels = store, pairs, labels
+
+    def __len__(self) -> int:
+        return len(self.pairs)
+
+    def __getitem__(self, n: int):
+        patches = self.store[self.pairs[n]]
+        return patches[:1], patches[1:], torch.tensor([int(self.labels[n])])

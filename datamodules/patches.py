@@ -1,0 +1,206 @@
+"""64x64x2 surface patches around keypoints, extracted for all keypoints of a scan at once.
+
+A patch is the cube of edge `cube_size` centred on a keypoint, split into `resolution` x `resolution` x 1
+voxels along (right, up); the single voxel layer spans the whole cube along the depth axis.
+Frames (`frame`): `view` — depth = horizontal bearing from the sensor to the keypoint, up = sensor z,
+right = up x depth (so the patch looks at the surface from where the sensor saw it, and rotating the
+scan about the sensor's z axis leaves patches unchanged); `sensor` — depth = x, right = y, up = z.
+Row 0 is the top of the cube, column 0 its left (-right) side.
+
+Channels: `depth` — mean signed offset of the voxel's points from the keypoint along the depth axis,
+mapped from [-cube/2, cube/2] to [0, 1]; `intensity` — mean intensity, in [0, 1].
+Empty voxels: stored as code 0 in uint8 patches, where occupied voxels use codes 1..255 for [0, 1];
+decoded (`decode`) they read `EMPTY` = -1, outside the [0, 1] range of every occupied voxel, so a
+voxel holding a dark or zero-offset surface is never mistaken for an empty one.
+
+Speed: the scan is first pre-aggregated once into cells `grid_factor` times finer than the patch
+voxels (count, coordinate sums and intensity sum per cell; both channels are means of quantities
+linear in the point, so the cell's centroid stands for its points exactly up to sub-voxel alignment).
+The cells are bucketed by cube half-edges; one compiled pass over all keypoints (parallel, no Python
+loop) visits the buckets each cube overlaps and scatter-adds into the 64x64 grid. The work per patch is
+then bounded by the number of cells, not points, so it barely grows with the cube size.
+`grid_factor: 0` skips the pre-aggregation (every point its own cell: exact, slower on big cubes).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+from datamodules.errors import DataError
+
+CHANNELS = ("depth", "intensity")
+FRAMES = ("view", "sensor")
+EMPTY = -1.0
+_OFFSET = 1 << 20  # cell and bucket indices are packed into one int64 as 3 x 21 bits
+numba.config.THREADING_LAYER = "workqueue"  # always available; the TBB found here is too old
+BUCKETS_PER_EDGE = 4  # buckets of cube/4: a turned cube visits about 1.8x its own footprint
+
+
+@dataclass(frozen=True)
+class PatchParams:
+    """Patch definition (config key `data.patch`)."""
+
+    cube_size: float = 1.6
+    resolution: int = 64
+    frame: str = "view"
+    grid_factor: float = 2.0
+
+    def __post_init__(self) -> None:
+        if not self.cube_size > 0:
+            raise DataError(f"data.patch.cube_size={self.cube_size}: must be > 0 (edge of the cube, m)")
+        if self.resolution < 2:
+            raise DataError(f"data.patch.resolution={self.resolution}: must be at least 2")
+        if self.frame not in FRAMES:
+            raise DataError(f"data.patch.frame={self.frame!r}: use one of {', '.join(FRAMES)}")
+        if self.grid_factor < 0:
+            raise DataError(f"data.patch.grid_factor={self.grid_factor}: must be >= 0 (0 = exact)")
+
+    @property
+    def voxel(self) -> float:
+        return self.cube_size / self.resolution
+
+
+def _pack(cells: np.ndarray) -> np.ndarray:
+    c = cells + _OFFSET
+    return (c[:, 0] << 42) | (c[:, 1] << 21) | c[:, 2]
+
+
+class PatchExtractor:
+    """Per-scan structure answering patch and point-count queries for many keypoints at once."""
+
+    def __init__(self, points: np.ndarray, intensity: np.ndarray, params: PatchParams):
+        self.params = params
+        points = np.asarray(points, np.float64)
+        intensity = np.asarray(intensity, np.float64)
+        if params.grid_factor > 0:
+            cell = params.voxel / params.grid_factor
+            key = _pack(np.floor(points / cell).astype(np.int64))
+            _, inverse, weight = np.unique(key, return_inverse=True, return_counts=True)
+            sums = np.stack([np.bincount(inverse, points[:, i], len(weight)) for i in range(3)], 1)
+            centroid = sums / weight[:, None]
+            isum = np.bincount(inverse, intensity, len(weight))
+        else:
+            centroid, weight, isum = points, np.ones(len(points)), intensity
+        bucket = params.cube_size / BUCKETS_PER_EDGE
+        bkey = _pack(np.floor(centroid / bucket).astype(np.int64))
+        order = np.argsort(bkey, kind="stable")
+        self.bucket_keys, starts = np.unique(bkey[order], return_index=True)
+        self.bucket_starts = np.append(starts, len(order)).astype(np.int64)
+        self.centroid = np.ascontiguousarray(centroid[order])
+        self.weight = np.ascontiguousarray(weight[order], np.float64)
+        self.isum = np.ascontiguousarray(isum[order], np.float64)
+
+    def _run(self, keypoints: np.ndarray, counts_only: bool) -> tuple[np.ndarray, np.ndarray]:
+        p = self.params
+        keypoints = np.asarray(keypoints, np.float64).reshape(-1, 3)
+        # Visit keypoints in bucket order, so neighbouring cubes read the same cells from cache.
+        order = np.argsort(_pack(np.floor(keypoints / (p.cube_size / BUCKETS_PER_EDGE)).astype(np.int64)))
+        res = 1 if counts_only else p.resolution
+        out = np.zeros((len(keypoints), 2, res, res), np.uint8)
+        counts = np.zeros(len(keypoints), np.int64)
+        _extract(self.centroid, self.weight, self.isum, self.bucket_keys, self.bucket_starts,
+                 np.ascontiguousarray(keypoints[order]), p.cube_size, p.resolution, p.frame == "view",
+                 counts_only, out, counts)
+        unsort = np.empty_like(order)
+        unsort[order] = np.arange(len(order))
+        return out[unsort], counts[unsort]
+
+    def patches(self, keypoints: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """uint8 patches (K, 2, R, R) — channels (depth, intensity), 0 = empty — and points per cube (K,)."""
+        return self._run(keypoints, counts_only=False)
+
+    def counts(self, keypoints: np.ndarray) -> np.ndarray:
+        """Number of scan points inside each keypoint's cube (K,)."""
+        return self._run(keypoints, counts_only=True)[1]
+
+
+def extract_patches(points: np.ndarray, intensity: np.ndarray, keypoints: np.ndarray,
+                    params: PatchParams) -> tuple[np.ndarray, np.ndarray]:
+    """Patches of `keypoints` (all in the scan's sensor frame); see `PatchExtractor.patches`."""
+    return PatchExtractor(points, intensity, params).patches(keypoints)
+
+
+def decode(codes: np.ndarray, channels: tuple[str, ...] = CHANNELS) -> np.ndarray:
+    """uint8 patches (..., 2, R, R) to float32 in [0, 1] with `EMPTY` for empty voxels, keeping `channels`."""
+    unknown = [c for c in channels if c not in CHANNELS]
+    if unknown or not channels:
+        raise DataError(f"data.channels={list(channels)}: choose from {list(CHANNELS)}")
+    codes = codes[..., [CHANNELS.index(c) for c in channels], :, :]
+    values = (codes.astype(np.float32) - 1.0) / 254.0
+    return np.where(codes == 0, np.float32(EMPTY), values)
+
+
+@numba.njit(parallel=True, cache=True)
+def _extract(centroid, weight, isum, bucket_keys, bucket_starts, keypoints, cube, res, view, counts_only,
+             out, counts):
+    """All keypoints in parallel chunks; each chunk reuses one accumulator, clearing only touched voxels."""
+    chunks = min(len(keypoints), 64)
+    for c in numba.prange(chunks):
+        acc = np.zeros((3, res, res), np.float32)
+        touched = np.empty(res * res, np.int64)
+        for k in range(c, len(keypoints), chunks):
+            _one(centroid, weight, isum, bucket_keys, bucket_starts, keypoints, k, cube, res, view,
+                 counts_only, out, counts, acc, touched)
+
+
+@numba.njit(cache=True)
+def _one(centroid, weight, isum, bucket_keys, bucket_starts, keypoints, k, cube, res, view, counts_only,
+         out, counts, acc, touched):
+    half = cube / 2.0
+    scale = res / cube
+    kx, ky, kz = keypoints[k, 0], keypoints[k, 1], keypoints[k, 2]
+    dx, dy = 1.0, 0.0
+    norm = np.sqrt(kx * kx + ky * ky)
+    if view and norm > 1e-9:
+        dx, dy = kx / norm, ky / norm
+    rx, ry = -dy, dx
+    total = 0.0
+    n_touched = 0
+    b = cube / BUCKETS_PER_EDGE
+    reach = half * 1.4142135623730951 + b  # horizontal extent of a cube turned about z, plus a bucket
+    margin = half + b * 0.7071067811865476  # a bucket column overlaps the cube only if its centre is this near
+    z_lo = ((int(np.floor((kz - half) / b)) + 1048576))
+    z_hi = ((int(np.floor((kz + half) / b)) + 1048576))
+    for bx in range(int(np.floor((kx - reach) / b)), int(np.floor((kx + reach) / b)) + 1):
+        cx = (bx + 0.5) * b - kx
+        for by in range(int(np.floor((ky - reach) / b)), int(np.floor((ky + reach) / b)) + 1):
+            cy = (by + 0.5) * b - ky
+            if abs(cx * dx + cy * dy) > margin or abs(cx * rx + cy * ry) > margin:
+                continue
+            column = ((bx + 1048576) << 42) | ((by + 1048576) << 21)
+            i = np.searchsorted(bucket_keys, column | z_lo)
+            while i < len(bucket_keys) and bucket_keys[i] <= (column | z_hi):
+                for j in range(bucket_starts[i], bucket_starts[i + 1]):
+                    ox = centroid[j, 0] - kx
+                    oy = centroid[j, 1] - ky
+                    up = centroid[j, 2] - kz
+                    depth = ox * dx + oy * dy
+                    right = ox * rx + oy * ry
+                    if abs(depth) > half or abs(right) >= half or abs(up) >= half:
+                        continue
+                    w = weight[j]
+                    total += w
+                    if counts_only:
+                        continue
+                    col = min(int((right + half) * scale), res - 1)
+                    row = min(int((half - up) * scale), res - 1)
+                    if acc[0, row, col] == 0.0:
+                        touched[n_touched] = row * res + col
+                        n_touched += 1
+                    acc[0, row, col] += w
+                    acc[1, row, col] += w * depth
+                    acc[2, row, col] += isum[j]
+                i += 1
+    counts[k] = int(round(total))
+    for t in range(n_touched):
+        row, col = touched[t] // res, touched[t] % res
+        w = acc[0, row, col]
+        d = min(max(acc[1, row, col] / w / cube + 0.5, 0.0), 1.0)
+        i = min(max(acc[2, row, col] / w, 0.0), 1.0)
+        out[k, 0, row, col] = 1 + int(round(d * 254.0))
+        out[k, 1, row, col] = 1 + int(round(i * 254.0))
+        acc[0, row, col] = 0.0
+        acc[1, row, col] = 0.0
+        acc[2, row, col] = 0.0

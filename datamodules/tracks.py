@@ -1,0 +1,77 @@
+"""Ground-truth correspondences: keypoints tracked over consecutive frames with known poses.
+
+A keypoint p of the window's first frame t maps to the world point P = T_t p. In each later frame f of
+the window, the scan point q nearest T_f^-1 P must lie within `radius`, and the match must be mutual:
+the point of frame t nearest q (in the world) must be p itself. A keypoint that fails in any frame is
+dropped, so surfaces that moved (cars driving by) and ambiguous places drop out. Windows of `frames`
+frames start every `stride` frames; `stride = frames` makes every frame belong to one window.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import open3d as o3d
+
+from datamodules.errors import DataError
+from datamodules.scans.scan import Scan
+
+
+@dataclass(frozen=True)
+class TrackParams:
+    """Config key `data.tracks`."""
+
+    frames: int = 5
+    radius: float = 0.15
+    stride: int = 5
+
+    def __post_init__(self) -> None:
+        if self.frames < 2:
+            raise DataError(f"data.tracks.frames={self.frames}: a track needs at least 2 frames (paper: 5)")
+        if not self.radius > 0:
+            raise DataError(f"data.tracks.radius={self.radius}: must be > 0 (m)")
+        if self.stride < 1:
+            raise DataError(f"data.tracks.stride={self.stride}: must be >= 1")
+
+    def windows(self, length: int, name: str) -> range:
+        """First frames of the tracking windows of a sequence of `length` frames."""
+        if length < self.frames:
+            raise DataError(f"sequence {name}: {length} frames, but tracking needs at least "
+                            f"data.tracks.frames={self.frames}; use a longer sequence or span")
+        return range(0, length - self.frames + 1, self.stride)
+
+
+class NearestIndex:
+    """Nearest-neighbour queries against one point set (Open3D's NearestNeighborSearch)."""
+
+    def __init__(self, points: np.ndarray):
+        self.nns = o3d.core.nns.NearestNeighborSearch(o3d.core.Tensor(np.ascontiguousarray(points, np.float64)))
+        self.nns.knn_index()
+
+    def query(self, queries: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Index of and distance to the nearest point for each query."""
+        index, dist2 = self.nns.knn_search(o3d.core.Tensor(np.ascontiguousarray(queries, np.float64)), 1)
+        return index.numpy()[:, 0].astype(np.int64), np.sqrt(dist2.numpy()[:, 0])
+
+
+def track(scans: list[Scan], keypoints: np.ndarray, radius: float) -> np.ndarray:
+    """(K', len(scans)) point indices of the keypoints (indices into scans[0]) that are tracked through
+    every scan; column 0 holds the keypoints themselves."""
+    world = [scan.world_points for scan in scans]
+    first = NearestIndex(world[0])
+    observed = [np.asarray(keypoints, np.int64)]
+    alive = np.ones(len(keypoints), bool)
+    target = world[0][keypoints]
+    for points in world[1:]:
+        match, dist = NearestIndex(points).query(target)
+        back, _ = first.query(points[match])
+        alive &= (dist <= radius) & (np.linalg.norm(world[0][back] - target, axis=1) <= radius)
+        observed.append(match)
+    return np.stack(observed, axis=1)[alive]
+
+
+def true_match(a: Scan, b: Scan, index_a: np.ndarray, index_b: np.ndarray, radius: float) -> np.ndarray:
+    """For simulated scans: whether point `index_b` of `b` is a true correspondence of point `index_a` of
+    `a` — on the same object, its exact surface point within `radius` of the other's."""
+    same = a.object_ids[index_a] == b.object_ids[index_b]
+    return same & (np.linalg.norm(a.surface[index_a] - b.surface[index_b], axis=1) <= radius)
