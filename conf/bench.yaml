@@ -1,4 +1,4 @@
-# python -m zoo.bench suites=[simulator,icp]
+# python -m zoo.bench suites=[simulator,icp,patches]
 defaults:
   - sensor: hdl64e
   - data: synthetic
@@ -6,7 +6,7 @@ defaults:
   - hydra: default
   - _self_
 
-suites: [simulator, icp]
+suites: [simulator, icp, patches]
 simulator:
   frames: 30
   seed: 0
@@ -18,3 +18,11 @@ icp:
   real_root: ${paths.root_dir}/../shared/data/real/hdl64e_drive_pcd
   gap: 4
   radius: 0.2
+patches:
+  # A real 120k-point HDL-64E frame (a simulated one where absent), ~10k uniformly sampled keypoints.
+  scan: ${paths.root_dir}/../shared/data/real/hdl64e_drive_pcd/0000000000.pcd
+  keypoint_radius: 0.3
+  keypoints: 10000
+  cubes: [0.4, 0.8, 1.6, 3.2, 6.4]
+  grid_factors: [1.0, 1.5, 2.0]
+  repeats: 5

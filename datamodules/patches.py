@@ -45,7 +45,7 @@ class PatchParams:
     cube_size: float = 1.6
     resolution: int = 64
     frame: str = "view"
-    grid_factor: float = 2.0
+    grid_factor: float = 1.5
 
     def __post_init__(self) -> None:
         if not self.cube_size > 0:

@@ -7,18 +7,24 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
+from hydra.errors import InstantiationException
+
 from datamodules.errors import DataError
 
 
 def clean_errors(task: Callable) -> Callable:
-    """Wrap a Hydra task function: a `DataError` prints `error: <message>` and exits with status 2."""
+    """Wrap a Hydra task function: a `DataError` (also one raised while Hydra instantiates a config)
+    prints `error: <message>` and exits with status 2."""
 
     @functools.wraps(task)
     def wrapper(*args, **kwargs):
         try:
             return task(*args, **kwargs)
-        except DataError as err:
-            print(f"error: {err}", file=sys.stderr)
+        except (DataError, InstantiationException) as err:
+            cause = err if isinstance(err, DataError) else err.__cause__
+            if not isinstance(cause, DataError):
+                raise
+            print(f"error: {cause}", file=sys.stderr)
             sys.exit(2)
 
     return wrapper

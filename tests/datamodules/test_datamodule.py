@@ -1,0 +1,128 @@
+import functools
+
+import numpy as np
+import pytest
+import torch
+from hydra import compose, initialize_config_dir
+from hydra.utils import instantiate
+
+from datamodules.datamodule import PatchPairDataModule
+from datamodules.errors import DataError
+from datamodules.scans.synthetic.sequence import SyntheticSequence
+from tests.conftest import REPO
+
+TINY = {"keypoints": {"radius": 1.5}, "pairs": {"test_pairs": 400, "val_pairs": 200}}
+
+
+def tiny(cache_dir, **kwargs) -> PatchPairDataModule:
+    args = {"source": functools.partial(SyntheticSequence, frames=5), "sequence_arg": "seed",
+            "sequences": {"train": [0], "val": [1], "test": [2]}, "cache_dir": cache_dir, "num_workers": 0,
+            "batch_size": 8, **TINY, **kwargs}
+    return PatchPairDataModule(**args)
+
+
+@pytest.fixture(scope="module")
+def prepared(tmp_path_factory):
+    dm = tiny(tmp_path_factory.mktemp("cache"))
+    dm.prepare_data()
+    dm.setup()
+    return dm
+
+
+def test_training_items_are_balanced(prepared):
+    a, b, y = next(iter(prepared.train_dataloader()))
+    assert a.shape == b.shape == (8, 2, 2, 64, 64)
+    assert (y == torch.tensor([1, 0])).all()
+    ds = prepared.datasets["train"]
+    assert len(ds) == 6 * len(ds.positives)  # an epoch is one pass over the negatives
+
+
+def test_pairs_follow_tracks_and_distance(prepared):
+    store = prepared.store("train")
+    arrays = prepared.pair_arrays("train")
+    parts = [np.load(prepared.cache_dir / "train" / "000" / f"{k}.npy") for k in ("track", "world")]
+    track, world = parts
+    pos, neg = arrays["positives"], arrays["negatives"]
+    assert (track[pos[:, 0]] == track[pos[:, 1]]).all()
+    assert (track[neg[:, 0]] != track[neg[:, 1]]).all()
+    assert (np.linalg.norm(world[neg[:, 0]] - world[neg[:, 1]], axis=1) >= 2.0).all()
+    assert len(store) == len(track)
+
+
+def test_fixed_test_set_is_half_matching_and_from_test_sequences(prepared):
+    labels = prepared.pair_arrays("test")["labels"]
+    assert len(labels) == 400 and labels.sum() == 200
+    a, b, y = next(iter(prepared.test_dataloader()))
+    assert a.shape == (8, 1, 2, 64, 64) and y.shape == (8, 1)
+    assert prepared.stats["test"]["sequences"] == 1
+
+
+def test_channels_are_selectable_without_new_extraction(prepared):
+    depth = tiny(prepared.cache_root.parent, channels=["depth"])
+    assert depth.cache_dir == prepared.cache_dir
+    depth.setup()
+    a, _, _ = next(iter(depth.val_dataloader()))
+    assert a.shape[2] == 1 and depth.in_channels == 1
+
+
+def test_corrupted_cache_is_detected_and_rebuilt(tmp_path):
+    dm = tiny(tmp_path)
+    dm.prepare_data()
+    before = np.load(dm.cache_dir / "test" / "000" / "patches.npy")
+    target = dm.cache_dir / "test" / "000" / "patches.npy"
+    target.write_bytes(target.read_bytes()[: target.stat().st_size // 2])  # truncate
+    again = tiny(tmp_path)
+    again.prepare_data()
+    np.testing.assert_array_equal(np.load(target), before)
+    again.setup()
+    assert len(again.datasets["test"]) == 400
+
+
+def test_interrupted_extraction_restarts_cleanly(tmp_path):
+    dm = tiny(tmp_path)
+    dm.prepare_data()
+    (dm.cache_dir / "meta.json").unlink()  # as if stopped before the end
+    leftover = dm.cache_dir / "train" / ".001.tmp-999"
+    leftover.mkdir()
+    (leftover / "patches.npy").write_bytes(b"partial")
+    again = tiny(tmp_path)
+    again.prepare_data()
+    assert not leftover.exists() and (again.cache_dir / "meta.json").is_file()
+
+
+def test_bad_config_values():
+    with pytest.raises(DataError, match=r"data.patch.cube_size=0"):
+        tiny(None, patch={"cube_size": 0})
+    with pytest.raises(DataError, match="data.channels"):
+        tiny(None, channels=["colour"])
+    short = tiny(None, source=functools.partial(SyntheticSequence, frames=3))
+    with pytest.raises(DataError, match=r"3 frames, but tracking needs at least data.tracks.frames=5"):
+        short.prepare_data()
+
+
+def test_hydra_config_instantiates_the_datamodule(tmp_path):
+    with initialize_config_dir(str(REPO / "conf"), version_base="1.3"):
+        cfg = compose("prepare", overrides=[f"paths.cache_dir={tmp_path}", "data.source.frames=5",
+                                            "data.sequences.train=[3]", "data.sequences.val=[4]",
+                                            "data.sequences.test=[5]", "data.pairs.test_pairs=100",
+                                            "data.pairs.val_pairs=100", "data.channels=[intensity]",
+                                            "data.num_workers=1"], return_hydra_config=True)
+        from hydra.core.hydra_config import HydraConfig
+        HydraConfig.instance().set_config(cfg)
+        dm = instantiate(cfg.data)
+    assert isinstance(dm, PatchPairDataModule) and dm.channels == ("intensity",)
+    dm.setup()
+    a, b, y = next(iter(dm.train_dataloader()))
+    assert a.shape == (32, 2, 1, 64, 64)
+
+
+def test_real_folder_with_estimated_poses(real_data, tmp_path):
+    from datamodules.scans.folder import FolderSequence
+
+    dm = PatchPairDataModule(source=functools.partial(FolderSequence, cache_dir=tmp_path, sensor="hdl64e"),
+                             sequence_arg="root", cache_dir=tmp_path, num_workers=0,
+                             sequences={"test": [{"id": str(real_data / "hdl64e_drive_pcd"), "span": [0.0, 0.5]}]},
+                             pairs={"test_pairs": 1000})
+    dm.prepare_data()
+    stats = dm.stats["test"]
+    assert stats["tracks"] > 0.3 * stats["keypoints"] and stats["patches"] == 5 * stats["tracks"]

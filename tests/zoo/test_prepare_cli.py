@@ -1,0 +1,35 @@
+import json
+import subprocess
+import sys
+
+import numpy as np
+
+from datamodules.scans.poses import read_poses
+from tests.conftest import REPO
+
+TINY = ["data.source.frames=5", "data.sequences.train=[0]", "data.sequences.val=[1]", "data.sequences.test=[2]",
+        "data.pairs.test_pairs=300", "data.pairs.val_pairs=100", "data.keypoints.radius=1.5"]
+
+
+def test_prepare_writes_poses_metrics_report_and_pairs(tmp_path):
+    run = tmp_path / "run"
+    res = subprocess.run([sys.executable, "-m", "zoo.prepare", *TINY, f"paths.cache_dir={tmp_path / 'cache'}",
+                          f"hydra.run.dir={run}"], cwd=REPO, capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stderr
+    metrics = json.loads((run / "metrics.json").read_text())
+    for key in ("tracks", "patches", "positives", "negatives", "test_pairs", "extraction_seconds",
+                "patches_per_second"):
+        assert key in metrics
+    assert metrics["patches"] == 5 * metrics["tracks"] > 0 and metrics["test_pairs"] == 300
+    assert 0.5 < metrics["test/raw_l2_fpr95"] <= 1.0  # raw patches are near chance
+    assert len(read_poses(run / "poses.txt")) == 5
+    assert (run / "pairs.png").stat().st_size > 10_000 and "pairs.png" in (run / "report.md").read_text()
+
+
+def test_bad_value_on_the_command_line(tmp_path):
+    res = subprocess.run([sys.executable, "-m", "zoo.prepare", "data.patch.cube_size=-1",
+                          f"paths.cache_dir={tmp_path}", f"hydra.run.dir={tmp_path / 'run'}"],
+                         cwd=REPO, capture_output=True, text=True, timeout=300)
+    assert res.returncode == 2
+    assert res.stderr.strip().splitlines()[-1].startswith("error: data.patch.cube_size=-1")
+    assert "Traceback" not in res.stderr
