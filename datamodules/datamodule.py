@@ -44,7 +44,8 @@ class PatchPairDataModule(L.LightningDataModule):
                  sequence_arg: str = "sequence", keypoints: dict | None = None, tracks: dict | None = None,
                  patch: dict | None = None, pairs: dict | None = None,
                  channels: tuple[str, ...] | list[str] = CHANNELS, cache_dir: str | Path | None = None,
-                 batch_size: int = 32, num_workers: int = 2, name: str = "data", **info):
+                 batch_size: int = 32, eval_batch_size: int = 256, num_workers: int = 2, name: str = "data",
+                 **info):
         """`info`: descriptive keys of the data config (root, poses, layout), kept for reports."""
         super().__init__()
         self.source, self.sequence_arg, self.name, self.info = source, sequence_arg, name, info
@@ -56,7 +57,7 @@ class PatchPairDataModule(L.LightningDataModule):
         self.channels = tuple(channels)
         if not self.channels or any(c not in CHANNELS for c in self.channels):
             raise DataError(f"data.channels={list(self.channels)}: choose one or both of {list(CHANNELS)}")
-        self.batch_size, self.num_workers = batch_size, num_workers
+        self.batch_size, self.eval_batch_size, self.num_workers = batch_size, eval_batch_size, num_workers
         self.cache_root = Path(cache_dir or DEFAULT_CACHE) / "patches"
         self.stats: dict = {}
 
@@ -191,7 +192,8 @@ class PatchPairDataModule(L.LightningDataModule):
         if split not in self.datasets:
             raise DataError(f"data.sequences.{split}: no {split} data in this config (no sequences or no "
                             "tracks); give it sequences")
-        return DataLoader(self.datasets[split], batch_size=self.batch_size, shuffle=shuffle,
+        return DataLoader(self.datasets[split], batch_size=self.batch_size if shuffle else self.eval_batch_size,
+                          shuffle=shuffle,
                           num_workers=self.num_workers, persistent_workers=self.num_workers > 0,
                           drop_last=shuffle)
 

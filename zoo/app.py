@@ -7,7 +7,9 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
+import torch
 from hydra.errors import InstantiationException
+from omegaconf import OmegaConf
 
 from datamodules.errors import DataError
 
@@ -37,3 +39,13 @@ def write_outputs(run_dir: str | Path, metrics: dict[str, float], report: str) -
     (run_dir / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
     (run_dir / "report.md").write_text(report)
     print(report)
+
+
+def cpu_precision() -> str:
+    """`bf16-mixed` where the CPU has native bfloat16 units (AVX512-BF16 / AMX: ~1.5x faster training
+    here), else `32-true`; the CPU trainer's default precision (`${cpu_precision:}` in configs)."""
+    fast_bf16 = torch.backends.mkldnn.is_available() and torch.cpu._is_avx512_bf16_supported()
+    return "bf16-mixed" if fast_bf16 else "32-true"
+
+
+OmegaConf.register_new_resolver("cpu_precision", cpu_precision, replace=True)

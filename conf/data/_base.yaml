@@ -4,7 +4,8 @@ _target_: datamodules.datamodule.PatchPairDataModule
 _convert_: all
 cache_dir: ${paths.cache_dir}
 channels: [depth, intensity]     # ablation: [depth] or [intensity]
-batch_size: 32
+batch_size: 32        # training items (each a positive and a negative pair)
+eval_batch_size: 256  # validation / test pairs
 num_workers: 2
 keypoints:
   radius: 1.0          # uniform-sampling leaf (m)

@@ -1,0 +1,7 @@
+# The paper's DenseNet tower: 256-d descriptor, the smallest backbone.
+_target_: zoo.backbones.densenet.DenseNet
+stem_channels: 16
+growth_rate: 4
+block_layers: 2
+bottleneck_channels: 4
+dropout: 0.2

@@ -1,0 +1,14 @@
+# @package _global_
+# The paper's schedule: batch 32, 5 epochs over the negatives, Adam lr 1e-4 with L2 5e-4, constant rate.
+# python -m zoo.train experiment=paper [trainer=gpu]
+data:
+  batch_size: 32
+trainer:
+  max_epochs: 5
+  max_steps: -1
+  val_check_interval: 0.25
+  limit_val_batches: 1.0
+optimizer:
+  lr: 1.0e-4
+  weight_decay: 5.0e-4
+scheduler: null

@@ -1,0 +1,29 @@
+# python -m zoo.train [backbone=densenet|matchnet|resnet8] [head=metric|hinge] [data=...] [experiment=paper]
+# The default trains quickly on a laptop CPU; experiment=paper uses the paper's schedule.
+defaults:
+  - sensor: hdl64e
+  - data: synthetic
+  - backbone: densenet
+  - head: metric
+  - trainer: cpu
+  - logger: tensorboard
+  - callbacks: default
+  - paths: default
+  - hydra: default
+  - experiment: null
+  - _self_
+
+seed: 0
+ckpt_path: null     # resume from this checkpoint
+test: true          # test the best checkpoint on the fixed test pairs after fitting
+optimizer:
+  _target_: torch.optim.Adam
+  _partial_: true
+  lr: 1.0e-4
+  weight_decay: 5.0e-4   # the paper's L2 regularisation
+scheduler:               # per step; null for a constant learning rate (as the paper)
+  _target_: torch.optim.lr_scheduler.OneCycleLR
+  _partial_: true
+  max_lr: 3.0e-3
+  total_steps: ${trainer.max_steps}
+  pct_start: 0.15

@@ -1,0 +1,12 @@
+_target_: lightning.pytorch.Trainer
+accelerator: cpu
+devices: 1
+precision: ${cpu_precision:}   # bf16-mixed on CPUs with bfloat16 units, else 32-true
+max_epochs: 1
+max_steps: -1
+limit_train_batches: 1.0
+limit_val_batches: 1.0
+val_check_interval: 1.0
+log_every_n_steps: 20
+default_root_dir: ${paths.output_dir}
+enable_model_summary: true

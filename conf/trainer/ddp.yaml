@@ -1,0 +1,9 @@
+# Lightning's DDP; on CPU with the gloo backend (`trainer.accelerator=gpu` and nccl on GPUs).
+defaults:
+  - cpu
+  - _self_
+devices: 2
+num_nodes: 1
+strategy:
+  _target_: lightning.pytorch.strategies.DDPStrategy
+  process_group_backend: gloo

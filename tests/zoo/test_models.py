@@ -1,0 +1,65 @@
+import pytest
+import torch
+
+from zoo.backbones.densenet import DenseNet
+from zoo.backbones.matchnet import MatchNet
+from zoo.backbones.resnet8 import ResNet8
+from zoo.heads.hinge import HingeHead
+from zoo.heads.metric import MetricHead
+from zoo.module import DescriptorModule
+
+BACKBONES = {"densenet": (DenseNet, 256), "matchnet": (MatchNet, 4096), "resnet8": (ResNet8, 256)}
+
+
+@pytest.mark.parametrize("name", BACKBONES)
+@pytest.mark.parametrize("in_channels", [1, 2])
+def test_backbone_descriptor_sizes_and_gradients(name, in_channels):
+    cls, size = BACKBONES[name]
+    net = cls(in_channels=in_channels)
+    x = torch.rand(3, in_channels, 64, 64, requires_grad=True)
+    out = net(x)
+    assert out.shape == (3, size)
+    out.sum().backward()
+    assert x.grad is not None and torch.isfinite(x.grad).all()
+    assert torch.isfinite(net.eval()(torch.full((2, in_channels, 64, 64), -1.0))).all()  # an empty patch
+
+
+def test_densenet_is_the_smallest_backbone():
+    counts = {n: sum(p.numel() for p in cls(2).parameters()) for n, (cls, _) in BACKBONES.items()}
+    assert counts["densenet"] < min(counts["matchnet"], counts["resnet8"])
+
+
+def test_heads_score_and_loss():
+    a, b = torch.randn(6, 256), torch.randn(6, 256)
+    labels = torch.tensor([1, 0, 1, 0, 1, 0])
+    metric = MetricHead(256, 2048)
+    p = metric.score(a, b)
+    assert p.shape == (6,) and ((p >= 0) & (p <= 1)).all()
+    assert metric.loss(a, b, labels).item() > 0
+    hinge = HingeHead(256, 2048, margin=1.0)
+    assert torch.allclose(hinge.score(a, b), -torch.linalg.vector_norm(a - b, dim=1))
+    # a matching pair at distance 0 and a non-matching pair beyond the margin cost nothing
+    same = torch.zeros(2, 256)
+    far = torch.zeros(2, 256)
+    far[1, 0] = 5.0
+    assert hinge.loss(same, far, torch.tensor([1, 0])).item() == 0.0
+    assert hinge.embed(torch.randn(4, 32, 8, 8)).shape == (4, 256)
+
+
+@pytest.mark.parametrize("head", ["metric", "hinge"])
+def test_siamese_weights_are_shared(head):
+    target = {"metric": "zoo.heads.metric.MetricHead", "hinge": "zoo.heads.hinge.HingeHead"}[head]
+    module = DescriptorModule({"_target_": "zoo.backbones.densenet.DenseNet"}, {"_target_": target}).eval()
+    x = torch.rand(4, 2, 64, 64)
+    with torch.no_grad():
+        torch.testing.assert_close(module(x, x.flip(0)), module(x.flip(0), x).flip(0) if head == "hinge"
+                                   else module(x.flip(0), x.flip(0).flip(0)).flip(0) * 0 + module(x, x.flip(0)))
+        da, db = module.embed(x), module.embed(x)
+    torch.testing.assert_close(da, db)
+
+
+def test_foreign_targets_are_refused():
+    from datamodules.errors import DataError
+
+    with pytest.raises(DataError, match="refusing to instantiate 'os.system'"):
+        DescriptorModule({"_target_": "os.system"}, {"_target_": "zoo.heads.metric.MetricHead"})

@@ -1,0 +1,132 @@
+"""The training entry point: every backbone x head under Hydra, overfitting, checkpoints, sweeps."""
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import torch
+from hydra import compose, initialize_config_dir
+from hydra.core.hydra_config import HydraConfig
+from hydra.errors import MissingConfigException
+
+from datamodules.errors import DataError
+from tests.conftest import REPO
+from zoo.checkpoints import check_resume, load_module
+from zoo.metrics import fpr_at_tpr
+from zoo.train import build_module, train
+
+TINY_DATA = ["data.source.frames=5", "data.sequences.train=[0]", "data.sequences.val=[1]",
+             "data.sequences.test=[2]", "data.pairs.test_pairs=256", "data.pairs.val_pairs=128",
+             "data.keypoints.radius=1.5", "data.num_workers=0", "data.batch_size=8", "data.eval_batch_size=64"]
+SHORT = ["trainer.max_steps=4", "trainer.val_check_interval=2", "trainer.limit_val_batches=1",
+         "trainer.limit_test_batches=1", "trainer.enable_model_summary=false", "callbacks.progress_bar.refresh_rate=0"]
+
+
+@pytest.fixture(scope="module")
+def cache(tmp_path_factory):
+    return tmp_path_factory.mktemp("cache")
+
+
+def compose_train(cache, run_dir, *overrides):
+    with initialize_config_dir(str(REPO / "conf"), version_base="1.3"):
+        cfg = compose("train", overrides=[*TINY_DATA, f"paths.cache_dir={cache}", f"hydra.run.dir={run_dir}",
+                                          *overrides], return_hydra_config=True)
+    HydraConfig.instance().set_config(cfg)
+    return cfg
+
+
+@pytest.mark.parametrize("backbone", ["densenet", "matchnet", "resnet8"])
+@pytest.mark.parametrize("head", ["metric", "hinge"])
+def test_every_backbone_and_head_runs_fast_dev_run(backbone, head, cache, tmp_path):
+    cfg = compose_train(cache, tmp_path, f"backbone={backbone}", f"head={head}", "+trainer.fast_dev_run=true",
+                        "test=false", "scheduler=null")
+    metrics = train(cfg)
+    assert metrics["steps"] == 1 and metrics["descriptor_size"] == (4096 if backbone == "matchnet" and
+                                                                      head == "metric" else 256)
+
+
+def _scores(module, dataset, n=128):
+    a, b, y = zip(*(dataset[i] for i in range(n)))
+    with torch.no_grad():
+        s = module.eval()(torch.cat(a), torch.cat(b))
+    return s, torch.cat(y)
+
+
+def test_a_few_hundred_steps_overfit_a_small_set(cache, tmp_path):
+    cfg = compose_train(cache, tmp_path, "backbone=resnet8", "trainer.max_steps=250", "trainer.val_check_interval=250",
+                        "trainer.limit_val_batches=1", "test=false", "data.batch_size=16",
+                        "scheduler.max_lr=3e-3", "callbacks.progress_bar.refresh_rate=0")
+    from hydra.utils import instantiate
+
+    dm = instantiate(cfg.data)
+    dm.setup()
+    fixed = dm.datasets["train"]
+    before = build_module(cfg, dm.in_channels, list(dm.channels))
+    s0, y = _scores(before, fixed)
+    metrics = train(cfg)
+    after = load_module(tmp_path / "checkpoints" / "last.ckpt")
+    s1, _ = _scores(after, fixed)
+    loss0 = torch.nn.functional.binary_cross_entropy(s0.clamp(1e-6, 1 - 1e-6), y.float())
+    loss1 = torch.nn.functional.binary_cross_entropy(s1.clamp(1e-6, 1 - 1e-6), y.float())
+    assert loss1 < 0.5 * loss0
+    assert fpr_at_tpr(s1, y) < min(0.3, fpr_at_tpr(s0, y))
+    assert metrics["steps"] == 250
+
+
+def test_checkpoint_reloads_to_identical_scores_and_refuses_other_models(cache, tmp_path):
+    cfg = compose_train(cache, tmp_path, *SHORT)
+    metrics = train(cfg)
+    assert {"test/fpr95", "test/auc", "val/fpr95_best", "params", "train_seconds"} <= set(metrics)
+    for name in ("best.ckpt", "last.ckpt"):
+        assert (tmp_path / "checkpoints" / name).is_file()
+    assert json.loads((tmp_path / "metrics.json").read_text())["params"] == metrics["params"]
+    assert (tmp_path / "roc.png").is_file() and "test FPR95" in (tmp_path / "report.md").read_text()
+    a = load_module(tmp_path / "checkpoints" / "last.ckpt")
+    b = load_module(tmp_path / "checkpoints" / "last.ckpt")
+    x, y = torch.rand(5, 2, 64, 64), torch.rand(5, 2, 64, 64)
+    with torch.no_grad():
+        torch.testing.assert_close(a(x, y), b(x, y), rtol=0, atol=0)
+    other = build_module(compose_train(cache, tmp_path, "backbone=resnet8"), 2, ["depth", "intensity"])
+    with pytest.raises(DataError, match=r"checkpoint of DenseNet\+MetricHead .* this run builds ResNet8\+MetricHead"):
+        check_resume(tmp_path / "checkpoints" / "last.ckpt", other)
+    with pytest.raises(DataError, match="checkpoint not found"):
+        load_module(tmp_path / "nope.ckpt")
+
+
+def test_unknown_backbone_names_the_options(cache, tmp_path):
+    with pytest.raises(MissingConfigException, match="backbone/nope"):
+        compose_train(cache, tmp_path, "backbone=nope")
+    res = subprocess.run([sys.executable, "-m", "zoo.train", "backbone=nope"], cwd=REPO, capture_output=True,
+                         text=True, timeout=120)
+    assert res.returncode != 0 and "densenet" in res.stderr and "Traceback" not in res.stderr
+
+
+def _cli(*args, timeout=900):
+    return subprocess.run([sys.executable, "-m", "zoo.train", *args], cwd=REPO, capture_output=True, text=True,
+                          timeout=timeout)
+
+
+def test_resuming_another_backbone_on_the_command_line(cache, tmp_path):
+    cfg = compose_train(cache, tmp_path / "a", *SHORT, "test=false")
+    train(cfg)
+    res = _cli(*TINY_DATA, *SHORT, f"paths.cache_dir={cache}", "backbone=resnet8",
+               f"ckpt_path={tmp_path / 'a' / 'checkpoints' / 'last.ckpt'}", f"hydra.run.dir={tmp_path / 'b'}")
+    assert res.returncode == 2 and "DenseNet+MetricHead" in res.stderr and "Traceback" not in res.stderr
+
+
+def test_two_config_multirun(cache, tmp_path):
+    res = _cli("-m", "backbone=densenet,resnet8", *TINY_DATA, *SHORT, f"paths.cache_dir={cache}",
+               f"hydra.sweep.dir={tmp_path}")
+    assert res.returncode == 0, res.stderr[-2000:]
+    runs = sorted(tmp_path.glob("*/metrics.json"))
+    assert len(runs) == 2
+    assert all(np.isfinite(json.loads(r.read_text())["test/fpr95"]) for r in runs)
+
+
+@pytest.mark.slow
+def test_two_process_ddp_on_cpu(cache, tmp_path):
+    res = _cli("trainer=ddp", *TINY_DATA, *SHORT, "test=false", f"paths.cache_dir={cache}", f"hydra.run.dir={tmp_path}")
+    assert res.returncode == 0, res.stderr[-3000:]
+    assert sorted(p.name for p in (tmp_path / "checkpoints").glob("*.ckpt")) == ["best.ckpt", "last.ckpt"]
+    assert json.loads((tmp_path / "metrics.json").read_text())["steps"] == 4

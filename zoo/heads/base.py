@@ -1,0 +1,34 @@
+"""`Head`: the interface shared by the metric and hinge heads."""
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+
+class Head(nn.Module):
+    """`uses_last_conv`: whether `embed` takes the backbone's full output (True) or its trunk features."""
+
+    uses_last_conv: bool = True
+    descriptor_size: int
+
+    def embed(self, features: torch.Tensor) -> torch.Tensor:
+        """(B, ...) backbone features -> (B, descriptor_size) descriptors."""
+        raise NotImplementedError
+
+    def score(self, a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+        """(B,) similarity of descriptor pairs; higher = more likely a match."""
+        raise NotImplementedError
+
+    def loss(self, a: torch.Tensor, b: torch.Tensor, labels: torch.Tensor) -> torch.Tensor:
+        """Scalar training loss of descriptor pairs with labels 1 (match) / 0."""
+        raise NotImplementedError
+
+
+def mlp(sizes: list[int]) -> nn.Sequential:
+    """Fully connected layers with ReLU after all but the last."""
+    layers: list[nn.Module] = []
+    for i, (cin, cout) in enumerate(zip(sizes[:-1], sizes[1:])):
+        layers.append(nn.Linear(cin, cout))
+        if i < len(sizes) - 2:
+            layers.append(nn.ReLU(inplace=True))
+    return nn.Sequential(*layers)

@@ -1,0 +1,147 @@
+"""`DescriptorModule`: one LightningModule for every backbone x head — a Siamese network (both patches
+of a pair go through the same weights) whose head scores the pair.
+
+It is built from plain config dicts (`backbone`, `head`, `optimizer`), saved as its hyper-parameters,
+so a checkpoint knows how to rebuild its model; only `_target_`s inside the project's packages (and
+`torch.optim` for the optimizer) are ever instantiated from a checkpoint.
+"""
+from __future__ import annotations
+
+from typing import Any
+
+import lightning as L
+import numpy as np
+import torch
+from hydra.utils import instantiate
+from lightning.pytorch.loggers import TensorBoardLogger
+from torchmetrics import MinMetric
+from torchmetrics.classification import BinaryAUROC, BinaryROC
+
+from datamodules.errors import DataError
+from zoo.metrics import FPR95
+from zoo.plots import patch_pairs_figure, roc_figure
+
+ALLOWED_TARGETS = {"backbone": ("zoo.",), "head": ("zoo.",), "optimizer": ("torch.optim.",),
+                   "scheduler": ("torch.optim.lr_scheduler.",)}
+
+
+def check_targets(config: Any, allowed: tuple[str, ...], where: str) -> None:
+    """Refuse any `_target_` in `config` outside the `allowed` module prefixes."""
+    if isinstance(config, dict):
+        target = config.get("_target_")
+        if target is not None and not str(target).startswith(allowed):
+            raise DataError(f"{where}: refusing to instantiate {target!r}; only {', '.join(allowed)}* allowed")
+        for value in config.values():
+            check_targets(value, allowed, where)
+    elif isinstance(config, (list, tuple)):
+        for value in config:
+            check_targets(value, allowed, where)
+
+
+class DescriptorModule(L.LightningModule):
+    def __init__(self, backbone: dict, head: dict, in_channels: int = 2, optimizer: dict | None = None,
+                 scheduler: dict | None = None, channels: list[str] | None = None, figure_pairs: int = 8):
+        super().__init__()
+        for key, value in (("backbone", backbone), ("head", head), ("optimizer", optimizer),
+                           ("scheduler", scheduler)):
+            check_targets(value, ALLOWED_TARGETS[key], key)
+        self.save_hyperparameters()
+        self.backbone = instantiate(backbone, in_channels=in_channels)
+        trunk_size, descriptor_size = self.backbone.shapes()
+        self.head = instantiate(head, descriptor_size=descriptor_size, trunk_size=trunk_size)
+        self.val_fpr95, self.test_fpr95 = FPR95(), FPR95()
+        self.val_auc, self.test_auc = BinaryAUROC(), BinaryAUROC()
+        self.val_roc, self.test_roc = BinaryROC(), BinaryROC()
+        self.test_curve: tuple[np.ndarray, np.ndarray] | None = None
+        self.val_fpr95_best = MinMetric()
+        self._figure_batch: tuple | None = None
+        self.to(memory_format=torch.channels_last)  # ~1.4x faster convolutions on CPU
+
+    @property
+    def descriptor_size(self) -> int:
+        return self.head.descriptor_size
+
+    def embed(self, patches: torch.Tensor) -> torch.Tensor:
+        """(B, C, 64, 64) patches -> (B, descriptor_size) descriptors."""
+        features = self.backbone.trunk(patches.contiguous(memory_format=torch.channels_last))
+        if self.head.uses_last_conv:
+            features = self.backbone.last(features)
+        return self.head.embed(features)
+
+    def forward(self, a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+        """Scores of patch pairs (B, C, 64, 64) x 2 -> (B,)."""
+        da, db = self.embed(torch.cat([a, b])).chunk(2)
+        return self.head.score(da, db)
+
+    @staticmethod
+    def _flatten(batch):
+        """(B, k, C, H, W) pair stacks from the DataModule to (B*k, C, H, W), labels to (B*k,)."""
+        a, b, y = batch
+        return a.flatten(0, 1), b.flatten(0, 1), y.flatten()
+
+    def _step(self, batch) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        a, b, y = self._flatten(batch)
+        da, db = self.embed(torch.cat([a, b])).chunk(2)
+        return self.head.loss(da, db, y), self.head.score(da, db), y
+
+    def training_step(self, batch, batch_idx: int) -> torch.Tensor:
+        loss, _, y = self._step(batch)
+        self.log("train/loss", loss, prog_bar=True, batch_size=len(y))
+        return loss
+
+    def on_validation_epoch_start(self) -> None:
+        self._figure_batch = None
+
+    def validation_step(self, batch, batch_idx: int) -> None:
+        loss, scores, y = self._step(batch)
+        self.log("val/loss", loss, batch_size=len(y), sync_dist=True)
+        for metric in (self.val_fpr95, self.val_auc, self.val_roc):
+            metric.update(scores, y)
+        if self._figure_batch is None:
+            self._figure_batch = (*self._flatten(batch), scores)
+
+    def on_validation_epoch_end(self) -> None:
+        fpr95 = self.val_fpr95.compute()
+        if not self.trainer.sanity_checking:
+            self.val_fpr95_best.update(fpr95)
+        best = fpr95 if self.trainer.sanity_checking else self.val_fpr95_best.compute()
+        self.log_dict({"val/fpr95": fpr95, "val/auc": self.val_auc.compute(), "val/fpr95_best": best},
+                      prog_bar=True, sync_dist=True)
+        fpr, tpr, _ = self.val_roc.compute()
+        for metric in (self.val_fpr95, self.val_auc, self.val_roc):
+            metric.reset()
+        if isinstance(self.logger, TensorBoardLogger) and self.global_rank == 0 and self._figure_batch:
+            step = self.global_step
+            self.logger.experiment.add_figure(
+                "val/roc", roc_figure({"val": (fpr.cpu().numpy(), tpr.cpu().numpy())}, {"val": float(fpr95)}), step)
+            self.logger.experiment.add_figure("val/pairs", self.pairs_figure(*self._figure_batch), step)
+
+    def pairs_figure(self, a, b, y, scores):
+        """A grid of the first matching and non-matching pairs of a batch with their scores."""
+        y, scores = y.cpu().numpy(), scores.float().cpu().numpy()
+        n = self.hparams.figure_pairs
+        pick = np.r_[np.flatnonzero(y == 1)[: n // 2], np.flatnonzero(y == 0)[: n - n // 2]]
+        return patch_pairs_figure(a[pick].cpu().numpy(), b[pick].cpu().numpy(), y[pick], scores[pick],
+                                  channels=tuple(self.hparams.channels or ("depth", "intensity"))[: a.shape[1]])
+
+    def test_step(self, batch, batch_idx: int) -> None:
+        loss, scores, y = self._step(batch)
+        self.log("test/loss", loss, batch_size=len(y), sync_dist=True)
+        for metric in (self.test_fpr95, self.test_auc, self.test_roc):
+            metric.update(scores, y)
+
+    def on_test_epoch_end(self) -> None:
+        self.log_dict({"test/fpr95": self.test_fpr95.compute(), "test/auc": self.test_auc.compute()}, sync_dist=True)
+        fpr, tpr, _ = self.test_roc.compute()
+        self.test_curve = (fpr.cpu().numpy(), tpr.cpu().numpy())
+        for metric in (self.test_fpr95, self.test_auc, self.test_roc):
+            metric.reset()
+
+    def configure_optimizers(self):
+        if self.hparams.optimizer is None:
+            raise DataError("optimizer: no optimizer config given; training needs one (see conf/train.yaml)")
+        optimizer = instantiate(self.hparams.optimizer)(params=self.parameters())
+        if self.hparams.scheduler is None:
+            return optimizer
+        scheduler = instantiate(self.hparams.scheduler)(optimizer=optimizer)
+        return {"optimizer": optimizer, "lr_scheduler": {"scheduler": scheduler, "interval": "step"}}

@@ -1,0 +1,83 @@
+"""`python -m zoo.train`: fit a descriptor, then test its best checkpoint on the fixed test pairs.
+
+Writes into the run directory `metrics.json` (test/fpr95, test/auc, val/fpr95_best, params,
+train_seconds, ...), `report.md`, `roc.png`, `checkpoints/best.ckpt` and `last.ckpt`, and TensorBoard
+logs. `ckpt_path=` resumes a run. Sweeps are Hydra multiruns:
+`python -m zoo.train -m backbone=densenet,matchnet,resnet8 head=metric,hinge`.
+"""
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import hydra
+import lightning as L
+import torch
+from hydra.utils import instantiate
+from omegaconf import DictConfig, OmegaConf
+
+from datamodules.datamodule import PatchPairDataModule
+from zoo.app import clean_errors, write_outputs
+from zoo.checkpoints import check_resume, describe
+from zoo.module import DescriptorModule
+from zoo.plots import roc_figure
+
+
+def build_module(cfg: DictConfig, in_channels: int, channels: list[str]) -> DescriptorModule:
+    def plain(node):
+        return OmegaConf.to_container(node, resolve=True)
+
+    return DescriptorModule(backbone=plain(cfg.backbone), head=plain(cfg.head), in_channels=in_channels,
+                            optimizer=plain(cfg.optimizer), scheduler=plain(cfg.scheduler), channels=channels)
+
+
+def train(cfg: DictConfig) -> dict[str, float]:
+    """Fit and test as configured; returns the metrics written to metrics.json."""
+    L.seed_everything(cfg.seed, workers=True)
+    run_dir = Path(cfg.paths.output_dir)
+    dm: PatchPairDataModule = instantiate(cfg.data)
+    module = build_module(cfg, dm.in_channels, list(dm.channels))
+    if cfg.ckpt_path:
+        check_resume(cfg.ckpt_path, module)
+    callbacks = [instantiate(c) for c in cfg.callbacks.values()]
+    loggers = [instantiate(c) for c in cfg.logger.values()]
+    trainer: L.Trainer = instantiate(cfg.trainer, callbacks=callbacks, logger=loggers)
+    start = time.perf_counter()
+    trainer.fit(module, datamodule=dm, ckpt_path=cfg.ckpt_path, weights_only=True)
+    train_seconds = time.perf_counter() - start
+    params = sum(p.numel() for p in module.parameters())
+    metrics = {"params": params, "params/backbone": sum(p.numel() for p in module.backbone.parameters()),
+               "descriptor_size": module.descriptor_size, "train_seconds": train_seconds,
+               "steps": trainer.global_step,
+               "train_pairs_per_s": 2 * dm.batch_size * trainer.global_step * trainer.world_size / train_seconds,
+               "val/fpr95_best": float(module.val_fpr95_best.compute())}
+    if cfg.test and trainer.is_global_zero or cfg.test and trainer.world_size == 1:
+        trainer.test(module, datamodule=dm, ckpt_path="best", weights_only=True)
+        metrics |= {k: float(v) for k, v in trainer.callback_metrics.items() if k.startswith("test/")}
+        if module.test_curve is not None:
+            name = describe(module.hparams)
+            roc_figure({name: module.test_curve}, {name: metrics["test/fpr95"]}).savefig(run_dir / "roc.png", dpi=100)
+    if trainer.is_global_zero:
+        write_outputs(run_dir, metrics, report(cfg, dm, metrics))
+    return metrics
+
+
+def report(cfg: DictConfig, dm: PatchPairDataModule, metrics: dict[str, float]) -> str:
+    rows = "\n".join(f"| {k} | {v:.4g} |" for k, v in metrics.items())
+    test = (f"test FPR95 {100 * metrics['test/fpr95']:.2f} %, AUC {metrics['test/auc']:.4f}\n\n![ROC](roc.png)\n"
+            if "test/fpr95" in metrics else "no test run\n")
+    return (f"# Training: {cfg.backbone._target_.rsplit('.', 1)[-1]} + {cfg.head._target_.rsplit('.', 1)[-1]}"
+            f" on {dm.name} (channels {', '.join(dm.channels)})\n\n{test}\n| metric | value |\n|---|---|\n{rows}\n\n"
+            f"checkpoints: `checkpoints/best.ckpt`, `checkpoints/last.ckpt`; "
+            f"TensorBoard: `tensorboard --logdir {Path(cfg.paths.output_dir).parent}`\n")
+
+
+@hydra.main(config_path="../conf", config_name="train", version_base="1.3")
+@clean_errors
+def main(cfg: DictConfig) -> float:
+    torch.set_float32_matmul_precision("high")
+    return train(cfg).get("test/fpr95", float("nan"))
+
+
+if __name__ == "__main__":
+    main()
