@@ -1,4 +1,4 @@
-# python -m zoo.bench suites=[simulator,icp,patches]
+# python -m zoo.bench suites=[simulator,icp,patches,models]
 defaults:
   - sensor: hdl64e
   - data: synthetic
@@ -6,7 +6,7 @@ defaults:
   - hydra: default
   - _self_
 
-suites: [simulator, icp, patches]
+suites: [simulator, icp, patches, models]
 simulator:
   frames: 30
   seed: 0
@@ -26,3 +26,10 @@ patches:
   cubes: [0.4, 0.8, 1.6, 3.2, 6.4]
   grid_factors: [1.0, 1.5, 2.0]
   repeats: 5
+models:
+  backbones: [zoo.backbones.densenet.DenseNet, zoo.backbones.matchnet.MatchNet, zoo.backbones.resnet8.ResNet8]
+  heads: [zoo.heads.metric.MetricHead, zoo.heads.hinge.HingeHead]
+  batch_size: 32
+  steps: 10
+  embed_batch: 512
+  bf16: true      # autocast where the CPU has bfloat16 units, as the cpu trainer does

@@ -13,6 +13,12 @@ defaults:
   - experiment: null
   - _self_
 
+# The quick default: ~9 minutes of training on a 2-core CPU (3000 steps of 32 items = 64 pairs each).
+trainer:
+  max_steps: 3000
+  val_check_interval: 500
+  limit_val_batches: 20
+
 seed: 0
 ckpt_path: null     # resume from this checkpoint
 test: true          # test the best checkpoint on the fixed test pairs after fitting

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-VERSION = 1
+VERSION = 2
 DEFAULT_CACHE = Path.home() / ".cache" / "lidar_zoo"  # where no cache_dir is given
 
 

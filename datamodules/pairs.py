@@ -61,11 +61,13 @@ def negative_pairs(track: np.ndarray, world: np.ndarray, group: np.ndarray, coun
 
 def evaluation_pairs(positives: np.ndarray, track: np.ndarray, world: np.ndarray, group: np.ndarray,
                      count: int, min_distance: float, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
-    """A fixed set of `count` pairs, half matching (drawn from `positives`), and their labels."""
+    """A fixed set of `count` pairs, half matching (drawn from `positives`), in random order (so any prefix,
+    as a shortened validation reads, stays balanced), and their labels."""
     if len(positives) == 0:
         raise DataError("no positive pairs to evaluate on: no keypoint was tracked in these sequences")
     n_pos = count // 2
     pos = positives[rng.choice(len(positives), n_pos, replace=n_pos > len(positives))]
     neg = negative_pairs(track, world, group, count - n_pos, min_distance, rng)
     labels = np.r_[np.ones(n_pos, np.int64), np.zeros(count - n_pos, np.int64)]
-    return np.concatenate([pos, neg]), labels
+    order = rng.permutation(count)
+    return np.concatenate([pos, neg])[order], labels[order]

@@ -82,7 +82,7 @@ class DescriptorModule(L.LightningModule):
     def _step(self, batch) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         a, b, y = self._flatten(batch)
         da, db = self.embed(torch.cat([a, b])).chunk(2)
-        return self.head.loss(da, db, y), self.head.score(da, db), y
+        return self.head.loss(da, db, y), self.head.score(da, db).float(), y
 
     def training_step(self, batch, batch_idx: int) -> torch.Tensor:
         loss, _, y = self._step(batch)

@@ -13,8 +13,7 @@ def patch_pairs_figure(a: np.ndarray, b: np.ndarray, labels: np.ndarray, scores:
     """One row per pair: each channel of patch a, then of patch b; empty voxels (below 0) drawn white."""
     n, c = len(a), a.shape[1]
     fig, axes = plt.subplots(n, 2 * c, figsize=(1.6 * 2 * c, 1.7 * n), squeeze=False)
-    cmap = plt.get_cmap("viridis").copy()
-    cmap.set_under("white")
+    cmap = plt.get_cmap("viridis").with_extremes(under="white")
     for i in range(n):
         for j, patch in enumerate((a[i], b[i])):
             for k in range(c):

@@ -25,7 +25,7 @@ from zoo.plots import roc_figure
 
 def build_module(cfg: DictConfig, in_channels: int, channels: list[str]) -> DescriptorModule:
     def plain(node):
-        return OmegaConf.to_container(node, resolve=True)
+        return None if node is None else OmegaConf.to_container(node, resolve=True)
 
     return DescriptorModule(backbone=plain(cfg.backbone), head=plain(cfg.head), in_channels=in_channels,
                             optimizer=plain(cfg.optimizer), scheduler=plain(cfg.scheduler), channels=channels)

@@ -6,6 +6,7 @@ max_epochs: 1
 max_steps: -1
 limit_train_batches: 1.0
 limit_val_batches: 1.0
+limit_test_batches: 1.0
 val_check_interval: 1.0
 log_every_n_steps: 20
 default_root_dir: ${paths.output_dir}

@@ -17,7 +17,7 @@ TINY = {"keypoints": {"radius": 1.5}, "pairs": {"test_pairs": 400, "val_pairs": 
 def tiny(cache_dir, **kwargs) -> PatchPairDataModule:
     args = {"source": functools.partial(SyntheticSequence, frames=5), "sequence_arg": "seed",
             "sequences": {"train": [0], "val": [1], "test": [2]}, "cache_dir": cache_dir, "num_workers": 0,
-            "batch_size": 8, **TINY, **kwargs}
+            "batch_size": 8, "eval_batch_size": 16, **TINY, **kwargs}
     return PatchPairDataModule(**args)
 
 
@@ -53,7 +53,7 @@ def test_fixed_test_set_is_half_matching_and_from_test_sequences(prepared):
     labels = prepared.pair_arrays("test")["labels"]
     assert len(labels) == 400 and labels.sum() == 200
     a, b, y = next(iter(prepared.test_dataloader()))
-    assert a.shape == (8, 1, 2, 64, 64) and y.shape == (8, 1)
+    assert a.shape == (16, 1, 2, 64, 64) and y.shape == (16, 1)
     assert prepared.stats["test"]["sequences"] == 1
 
 

@@ -1,3 +1,4 @@
+import pytest
 import torch
 
 from zoo.metrics import FPR95, fpr_at_tpr
@@ -11,7 +12,7 @@ def test_fpr95_on_a_hand_built_list():
     scores = torch.cat([pos, neg])
     labels = torch.cat([torch.ones(20), torch.zeros(10)])
     # Descending: 19..2 (18 positives), -1 -2 -3 (3 negatives), -5 (19th positive): TPR 0.95, FPR 3/10.
-    assert fpr_at_tpr(scores, labels) == 0.3
+    assert fpr_at_tpr(scores, labels) == pytest.approx(0.3)
 
 
 def test_fpr95_metric_accumulates_batches():
@@ -20,7 +21,7 @@ def test_fpr95_metric_accumulates_batches():
     metric = FPR95()
     metric.update(scores[:3], labels[:3])
     metric.update(scores[3:], labels[3:])
-    assert metric.compute().item() == fpr_at_tpr(scores, labels) == 1 / 3
+    assert metric.compute().item() == pytest.approx(fpr_at_tpr(scores, labels)) == pytest.approx(1 / 3)
 
 
 def test_perfect_separation_has_zero_fpr95():

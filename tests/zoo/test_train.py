@@ -30,7 +30,7 @@ def cache(tmp_path_factory):
 
 def compose_train(cache, run_dir, *overrides):
     with initialize_config_dir(str(REPO / "conf"), version_base="1.3"):
-        cfg = compose("train", overrides=[*TINY_DATA, f"paths.cache_dir={cache}", f"hydra.run.dir={run_dir}",
+        cfg = compose("train", overrides=[*TINY_DATA, f"paths.cache_dir={cache}", f"paths.output_dir={run_dir}",
                                           *overrides], return_hydra_config=True)
     HydraConfig.instance().set_config(cfg)
     return cfg
@@ -124,7 +124,6 @@ def test_two_config_multirun(cache, tmp_path):
     assert all(np.isfinite(json.loads(r.read_text())["test/fpr95"]) for r in runs)
 
 
-@pytest.mark.slow
 def test_two_process_ddp_on_cpu(cache, tmp_path):
     res = _cli("trainer=ddp", *TINY_DATA, *SHORT, "test=false", f"paths.cache_dir={cache}", f"hydra.run.dir={tmp_path}")
     assert res.returncode == 0, res.stderr[-3000:]

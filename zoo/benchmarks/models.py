@@ -1,0 +1,65 @@
+"""Model sizes and speed: parameters, training pairs/s and descriptor patches/s per backbone x head,
+relative to the paper's DenseNet + metric measured in the same run."""
+from __future__ import annotations
+
+import time
+
+import torch
+from omegaconf import DictConfig
+
+from zoo.module import DescriptorModule
+
+
+def _train_rate(module: DescriptorModule, batch: int, steps: int, bf16: bool) -> float:
+    opt = torch.optim.Adam(module.parameters(), 1e-4)
+    a, b = torch.rand(batch, 2, module.hparams.in_channels, 64, 64), torch.rand(batch, 2, module.hparams.in_channels, 64, 64)
+    y = torch.tensor([[1, 0]] * batch)
+    module.train()
+
+    def step():
+        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
+            loss = module._step((a, b, y))[0]
+        loss.backward()
+        opt.step()
+        opt.zero_grad()
+
+    step()
+    start = time.perf_counter()
+    for _ in range(steps):
+        step()
+    return 2 * batch * steps / (time.perf_counter() - start)
+
+
+def _embed_rate(module: DescriptorModule, batch: int, bf16: bool) -> float:
+    x = torch.rand(batch, module.hparams.in_channels, 64, 64)
+    module.eval()
+    with torch.no_grad(), torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
+        module.embed(x)
+        start = time.perf_counter()
+        module.embed(x)
+        return batch / (time.perf_counter() - start)
+
+
+def run(cfg: DictConfig, data: DictConfig) -> tuple[dict[str, float], str]:
+    bf16 = bool(cfg.bf16) and torch.cpu._is_avx512_bf16_supported()
+    metrics, rows = {}, []
+    for backbone in cfg.backbones:
+        for head in cfg.heads:
+            module = DescriptorModule({"_target_": backbone}, {"_target_": head})
+            name = f"{backbone.rsplit('.', 1)[-1]}+{head.rsplit('.', 1)[-1]}"
+            params = sum(p.numel() for p in module.parameters())
+            bb_params = sum(p.numel() for p in module.backbone.parameters())
+            rate = _train_rate(module, cfg.batch_size, cfg.steps, bf16)
+            embed = _embed_rate(module, cfg.embed_batch, bf16)
+            metrics |= {f"models/{name}/params": params, f"models/{name}/backbone_params": bb_params,
+                        f"models/{name}/train_pairs_per_s": rate, f"models/{name}/embed_patches_per_s": embed,
+                        f"models/{name}/descriptor_size": module.descriptor_size}
+            rows.append((name, bb_params, params, module.descriptor_size, rate, embed))
+    base = rows[0]
+    lines = ["| model | backbone params | total params | descriptor | train pairs/s | vs first | "
+             "descriptors/s | vs first |", "|---|---|---|---|---|---|---|---|"]
+    lines += [f"| {n} | {bp:,} | {p:,} | {d} | {r:.0f} | {r / base[4]:.2f}x | {e:.0f} | {e / base[5]:.2f}x |"
+              for n, bp, p, d, r, e in rows]
+    precision = "bf16 autocast" if bf16 else "float32"
+    return metrics, (f"## Models (CPU, {precision}, training batch {cfg.batch_size} items = "
+                     f"{2 * cfg.batch_size} pairs)\n\n" + "\n".join(lines) + "\n")
