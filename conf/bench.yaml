@@ -1,4 +1,4 @@
-# python -m zoo.bench suites=[simulator,icp,patches,models]
+# python -m zoo.bench suites=[simulator,icp,patches,models,handcrafted]
 defaults:
   - sensor: hdl64e
   - data: synthetic
@@ -6,7 +6,7 @@ defaults:
   - hydra: default
   - _self_
 
-suites: [simulator, icp, patches, models]
+suites: [simulator, icp, patches, models, handcrafted]
 simulator:
   frames: 30
   seed: 0
@@ -33,3 +33,9 @@ models:
   steps: 10
   embed_batch: 512
   bf16: true      # autocast where the CPU has bfloat16 units, as the cpu trainer does
+handcrafted:
+  scan: ${patches.scan}
+  keypoint_radius: 1.0
+  keypoints: 500
+  methods: [fpfh, shot, 3dsc]
+  radii: [0.4, 0.8, 1.6, 3.2]

@@ -1,4 +1,4 @@
-"""`python -m zoo.bench [suites=[simulator,icp,patches,models]]`: the project's benchmarks, figures as ratios to a
+"""`python -m zoo.bench [suites=[simulator,icp,patches,models,handcrafted]]`: the project's benchmarks, figures as ratios to a
 baseline measured in the same run; writes metrics.json and report.md in the run directory."""
 from __future__ import annotations
 
@@ -10,9 +10,10 @@ from omegaconf import DictConfig
 
 from datamodules.errors import DataError
 from zoo.app import clean_errors, write_outputs
-from zoo.benchmarks import icp, models, patches, simulator
+from zoo.benchmarks import handcrafted, icp, models, patches, simulator
 
-SUITES = {"simulator": simulator.run, "icp": icp.run, "patches": patches.run, "models": models.run}
+SUITES = {"simulator": simulator.run, "icp": icp.run, "patches": patches.run, "models": models.run,
+          "handcrafted": handcrafted.run}
 
 
 @hydra.main(config_path="../conf", config_name="bench", version_base="1.3")

@@ -1,0 +1,13 @@
+# python -m zoo.eval ckpts=[PATH,...] handcrafted=[fpfh,shot,3dsc] data=...
+# ckpts: checkpoint files or run / multirun directories (their checkpoints/best.ckpt are collected).
+defaults:
+  - sensor: hdl64e
+  - data: synthetic
+  - paths: default
+  - hydra: default
+  - _self_
+
+ckpts: []
+handcrafted: [fpfh, shot, 3dsc]
+radius: ${data.patch.cube_size}   # handcrafted neighbourhood radius: the patches' neighbourhood size
+max_pairs: null                   # score only the first N fixed test pairs (they are in random order)

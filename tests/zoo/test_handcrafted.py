@@ -1,0 +1,90 @@
+import numpy as np
+import pytest
+
+from zoo.handcrafted import DESCRIPTORS
+from zoo.handcrafted.shape_context import azimuth_shifts, shape_context_3d
+from zoo.handcrafted.shot import shot
+
+
+def _plane(n=4000, seed=0):
+    """A horizontal plane 1.7 m below a sensor, 8 m ahead."""
+    xy = np.random.default_rng(seed).uniform([6, -2], [10, 2], (n, 2))
+    return np.c_[xy, np.full(n, -1.7)]
+
+
+def _corner(n=6000, seed=1):
+    """Floor and two walls meeting at (8, 0, -1.7), seen from the origin."""
+    rng = np.random.default_rng(seed)
+    a = rng.uniform(0, 1.5, (n // 3, 2))
+    floor = np.c_[8 - a[:, 0], a[:, 1] - 0.75, np.full(n // 3, -1.7)]
+    wall_x = np.c_[np.full(n // 3, 8.0), a[:, 1] - 0.75, -1.7 + a[:, 0]]
+    wall_y = np.c_[8 - a[:, 0], np.full(n // 3, 0.75), -1.7 + a[:, 1]]
+    return np.concatenate([floor, wall_x, wall_y])
+
+
+def _rigid(seed=2):
+    rng = np.random.default_rng(seed)
+    q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+    return q * np.sign(np.linalg.det(q)), np.array([0.3, -0.2, 0.1])
+
+
+@pytest.mark.parametrize("name", list(DESCRIPTORS))
+def test_sizes_and_finite_values(name):
+    fn, size = DESCRIPTORS[name]
+    pts = _corner()
+    out = fn(pts, pts[::500], 0.8)
+    assert out.shape == (len(pts[::500]), size) and np.isfinite(out).all()
+
+
+def test_shot_is_unit_norm_and_flat_on_a_plane():
+    pts = _plane()
+    keys = pts[:20]
+    d = shot(pts, keys, 1.0)
+    np.testing.assert_allclose(np.linalg.norm(d, axis=1), 1.0, atol=1e-5)
+    hist = d.reshape(len(keys), 32, 11)
+    # all normals parallel to the frame's z: every vote lands in an end bin of the cosine histogram
+    end = (hist[:, :, 0] ** 2 + hist[:, :, 10] ** 2).sum(axis=1)
+    assert (end > 0.95).all()
+
+
+def test_shot_spreads_over_cosines_at_a_corner():
+    pts = _corner()
+    key = np.array([[7.9, 0.65, -1.6]])
+    d = shot(pts, pts[np.argmin(np.linalg.norm(pts - key, axis=1))][None], 1.0).reshape(32, 11)
+    assert ((d ** 2).sum(axis=0) > 0.05).sum() >= 2
+
+
+def test_shot_is_invariant_to_rigid_motion():
+    pts = _corner()
+    keys = pts[::300]
+    rot, t = _rigid()
+    a = shot(pts, keys, 1.0)
+    b = shot(pts @ rot.T + t, keys @ rot.T + t, 1.0)
+    similar = (a * b).sum(axis=1)
+    assert np.median(similar) > 0.99 and (similar > 0.95).mean() > 0.8
+
+
+def test_3dsc_is_invariant_up_to_its_azimuth_shift():
+    pts = _corner()
+    keys = pts[::300]
+    rot, t = _rigid()
+    a = shape_context_3d(pts, keys, 1.0)
+    b = shape_context_3d(pts @ rot.T + t, keys @ rot.T + t, 1.0)
+    best = np.array([np.linalg.norm(azimuth_shifts(x) - y, axis=1).min() for x, y in zip(a, b)])
+    other = np.linalg.norm(a - np.roll(b, 1, axis=0), axis=1)  # another keypoint's descriptor
+    assert np.median(best) < 0.5 * np.median(other)
+    assert (a >= 0).all() and (a.sum(axis=1) > 0).all()
+
+
+def test_3dsc_on_a_plane_keeps_to_the_equator():
+    pts = _plane()
+    d = shape_context_3d(pts, pts[:10], 1.0).reshape(10, 11, 12, 15)
+    by_elevation = d.sum(axis=(1, 3))
+    assert (by_elevation[:, 5:7].sum(axis=1) / by_elevation.sum(axis=1) > 0.9).all()
+
+
+def test_fpfh_histograms_are_normalised():
+    pts = _corner()
+    d = DESCRIPTORS["fpfh"][0](pts, pts[::400], 0.8)
+    sums = d.reshape(len(d), 3, 11).sum(axis=2)
+    np.testing.assert_allclose(sums, 100.0, rtol=1e-3)

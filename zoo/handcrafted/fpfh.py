@@ -1,0 +1,16 @@
+"""FPFH (Rusu et al. 2009) through Open3D, at the keypoints only: 33 values."""
+from __future__ import annotations
+
+import numpy as np
+import open3d as o3d
+
+from zoo.handcrafted.neighbourhoods import normals, point_indices
+
+
+def fpfh(points: np.ndarray, keypoints: np.ndarray, radius: float, max_nn: int = 100) -> np.ndarray:
+    """(K, 33) FPFH of `keypoints` (points of the scan `points`, sensor frame) within `radius`."""
+    cloud = o3d.t.geometry.PointCloud(o3d.core.Tensor(np.ascontiguousarray(points, np.float64)))
+    cloud.point.normals = o3d.core.Tensor(normals(points))
+    index = o3d.core.Tensor(point_indices(points, keypoints))
+    feature = o3d.t.pipelines.registration.compute_fpfh_feature(cloud, max_nn=max_nn, radius=radius, indices=index)
+    return feature.numpy().astype(np.float32)
