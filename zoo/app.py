@@ -32,6 +32,13 @@ def clean_errors(task: Callable) -> Callable:
     return wrapper
 
 
+def check_choices(values, choices, key: str) -> None:
+    """Every entry of `values` must be one of `choices` (config key `key`)."""
+    unknown = [v for v in values if v not in choices]
+    if unknown:
+        raise DataError(f"{key}: unknown {unknown}; choose from {', '.join(choices)}")
+
+
 def write_outputs(run_dir: str | Path, metrics: dict[str, float], report: str) -> None:
     """The output contract: `metrics.json` (flat name -> number) and `report.md`; the report is printed."""
     run_dir = Path(run_dir)

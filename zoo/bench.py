@@ -8,8 +8,7 @@ import hydra
 import torch
 from omegaconf import DictConfig
 
-from datamodules.errors import DataError
-from zoo.app import clean_errors, write_outputs
+from zoo.app import check_choices, clean_errors, write_outputs
 from zoo.benchmarks import handcrafted, icp, models, patches, simulator
 
 SUITES = {"simulator": simulator.run, "icp": icp.run, "patches": patches.run, "models": models.run,
@@ -19,9 +18,7 @@ SUITES = {"simulator": simulator.run, "icp": icp.run, "patches": patches.run, "m
 @hydra.main(config_path="../conf", config_name="bench", version_base="1.3")
 @clean_errors
 def main(cfg: DictConfig) -> None:
-    unknown = [s for s in cfg.suites if s not in SUITES]
-    if unknown:
-        raise DataError(f"suites: unknown {unknown}; choose from {', '.join(SUITES)}")
+    check_choices(cfg.suites, SUITES, "suites")
     machine = (f"{platform.processor() or platform.machine()}, {torch.get_num_threads()} threads, "
                f"torch {torch.__version__}")
     metrics, sections = {}, [f"# Benchmarks\n\nmachine: {machine}\n"]

@@ -19,7 +19,7 @@ from torchmetrics.functional.classification import binary_auroc, binary_roc
 
 from datamodules.datamodule import PatchPairDataModule
 from datamodules.errors import DataError
-from zoo.app import clean_errors, write_outputs
+from zoo.app import check_choices, clean_errors, write_outputs
 from zoo.checkpoints import describe, load_module
 from zoo.descriptors import handcrafted_scores, learned_scores
 from zoo.handcrafted import DESCRIPTORS
@@ -50,9 +50,7 @@ def method_name(hparams: dict) -> str:
 @hydra.main(config_path="../conf", config_name="eval", version_base="1.3")
 @clean_errors
 def main(cfg: DictConfig) -> None:
-    unknown = [m for m in cfg.handcrafted if m not in DESCRIPTORS]
-    if unknown:
-        raise DataError(f"handcrafted: unknown {unknown}; choose from {', '.join(DESCRIPTORS)}")
+    check_choices(cfg.handcrafted, DESCRIPTORS, "handcrafted")
     if cfg.data.get("name") == "folder":
         with open_dict(cfg):
             cfg.data.sequences = {"train": [], "val": [], "test": [cfg.data.root]}

@@ -62,7 +62,7 @@ def main(cfg: DictConfig) -> None:
     rows += [f"| {split} | {s[split]['sequences']} | {s[split]['keypoints']} | {s[split]['tracks']} | "
              f"{s[split]['patches']} | {s[split].get('positives', 0)} | {s[split].get('pairs', 0)} |" for split in SPLITS]
     report = [f"# Extraction: {dm.name}\n", f"cache: `{dm.cache_dir}` ({metrics['cache_megabytes']:.0f} MB)\n",
-              *rows, "", f"extraction: {s['extraction_seconds']:.1f} s (0 when the cache was reused), "
+              *rows, "", f"extraction took {s['extraction_seconds']:.1f} s when the cache was built; "
               f"tracks / keypoints: {metrics['track_survival']:.3f}"]
     agreement = [s[split]["exact_agreement"] for split in SPLITS if "exact_agreement" in s[split]]
     if agreement:

@@ -51,7 +51,7 @@ def train(cfg: DictConfig) -> dict[str, float]:
                "steps": trainer.global_step,
                "train_pairs_per_s": 2 * dm.batch_size * trainer.global_step * trainer.world_size / train_seconds,
                "val/fpr95_best": float(module.val_fpr95_best.compute())}
-    if cfg.test and trainer.is_global_zero or cfg.test and trainer.world_size == 1:
+    if cfg.test:  # on every rank: the test loop is distributed like the others
         trainer.test(module, datamodule=dm, ckpt_path="best", weights_only=True)
         metrics |= {k: float(v) for k, v in trainer.callback_metrics.items() if k.startswith("test/")}
         if module.test_curve is not None:

@@ -87,4 +87,6 @@ def test_fpfh_histograms_are_normalised():
     pts = _corner()
     d = DESCRIPTORS["fpfh"][0](pts, pts[::400], 0.8)
     sums = d.reshape(len(d), 3, 11).sum(axis=2)
-    np.testing.assert_allclose(sums, 100.0, rtol=1e-3)
+    # Open3D: each angle histogram is the keypoint's SPFH (sum 100) plus the normalised weighted
+    # neighbour SPFHs (sum 100)
+    np.testing.assert_allclose(sums, 200.0, rtol=1e-3)

@@ -1,6 +1,7 @@
 import pytest
 import torch
 
+from zoo.backbones.base import Backbone
 from zoo.backbones.densenet import DenseNet
 from zoo.backbones.matchnet import MatchNet
 from zoo.backbones.resnet8 import ResNet8
@@ -46,16 +47,16 @@ def test_heads_score_and_loss():
     assert hinge.embed(torch.randn(4, 32, 8, 8)).shape == (4, 256)
 
 
-@pytest.mark.parametrize("head", ["metric", "hinge"])
+@pytest.mark.parametrize("head", ["zoo.heads.metric.MetricHead", "zoo.heads.hinge.HingeHead"])
 def test_siamese_weights_are_shared(head):
-    target = {"metric": "zoo.heads.metric.MetricHead", "hinge": "zoo.heads.hinge.HingeHead"}[head]
-    module = DescriptorModule({"_target_": "zoo.backbones.densenet.DenseNet"}, {"_target_": target}).eval()
-    x = torch.rand(4, 2, 64, 64)
+    module = DescriptorModule({"_target_": "zoo.backbones.densenet.DenseNet"}, {"_target_": head}).eval()
+    assert sum(isinstance(m, Backbone) for m in module.modules()) == 1  # one tower for both patches
+    x, y = torch.rand(4, 2, 64, 64), torch.rand(4, 2, 64, 64)
     with torch.no_grad():
-        torch.testing.assert_close(module(x, x.flip(0)), module(x.flip(0), x).flip(0) if head == "hinge"
-                                   else module(x.flip(0), x.flip(0).flip(0)).flip(0) * 0 + module(x, x.flip(0)))
-        da, db = module.embed(x), module.embed(x)
-    torch.testing.assert_close(da, db)
+        da, db = module.embed(torch.cat([x, y])).chunk(2)
+        torch.testing.assert_close(da, module.embed(x))
+        torch.testing.assert_close(db, module.embed(y))
+        torch.testing.assert_close(module(x, y), module.head.score(module.embed(x), module.embed(y)))
 
 
 def test_foreign_targets_are_refused():
