@@ -83,6 +83,15 @@ def test_3dsc_on_a_plane_keeps_to_the_equator():
     assert (by_elevation[:, 5:7].sum(axis=1) / by_elevation.sum(axis=1) > 0.9).all()
 
 
+def test_repeated_keypoints_get_repeated_descriptors():
+    pts = _corner()
+    keys = pts[[10, 500, 10, 900, 500]]
+    for name in ("fpfh", "shot"):  # 3DSC draws a random azimuth reference per keypoint, as PCL does
+        fn = DESCRIPTORS[name][0]
+        d = fn(pts, keys, 0.8)
+        assert len(d) == 5 and np.array_equal(d[0], d[2]) and np.array_equal(d[1], d[4]), name
+
+
 def test_fpfh_histograms_are_normalised():
     pts = _corner()
     d = DESCRIPTORS["fpfh"][0](pts, pts[::400], 0.8)

@@ -11,6 +11,8 @@ def fpfh(points: np.ndarray, keypoints: np.ndarray, radius: float, max_nn: int =
     """(K, 33) FPFH of `keypoints` (points of the scan `points`, sensor frame) within `radius`."""
     cloud = o3d.t.geometry.PointCloud(o3d.core.Tensor(np.ascontiguousarray(points, np.float64)))
     cloud.point.normals = o3d.core.Tensor(normals(points))
-    index = o3d.core.Tensor(point_indices(points, keypoints))
-    feature = o3d.t.pipelines.registration.compute_fpfh_feature(cloud, max_nn=max_nn, radius=radius, indices=index)
-    return feature.numpy().astype(np.float32)
+    # Open3D describes each distinct index once, so two keypoints on one scan point share a row
+    unique, inverse = np.unique(point_indices(points, keypoints), return_inverse=True)
+    feature = o3d.t.pipelines.registration.compute_fpfh_feature(cloud, max_nn=max_nn, radius=radius,
+                                                                 indices=o3d.core.Tensor(unique))
+    return feature.numpy().astype(np.float32)[inverse.ravel()]
