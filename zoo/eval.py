@@ -58,12 +58,14 @@ def main(cfg: DictConfig) -> None:
     dm: PatchPairDataModule = instantiate(cfg.data)
     dm.prepare_data()
     arrays = dm.pair_arrays("test")
-    pairs, labels = np.asarray(arrays["pairs"]), np.asarray(arrays["labels"])
+    pairs, labels = np.array(arrays["pairs"]), np.array(arrays["labels"])
     if cfg.max_pairs:
         pairs, labels = pairs[: cfg.max_pairs], labels[: cfg.max_pairs]
     results = {}
     for module, path in modules:
         name = method_name(module.hparams)
+        if name in results:  # the same model type twice: tell the rows apart by run directory
+            name = f"{name} [{path.parent.parent.name}]"
         results[name] = (learned_scores(module, dm, pairs), module.descriptor_size, None, str(path))
     for method in cfg.handcrafted:
         scores, seconds = handcrafted_scores(method, dm, pairs, cfg.radius)
