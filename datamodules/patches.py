@@ -13,13 +13,18 @@ Empty voxels: stored as code 0 in uint8 patches, where occupied voxels use codes
 decoded (`decode`) they read `EMPTY` = -1, outside the [0, 1] range of every occupied voxel, so a
 voxel holding a dark or zero-offset surface is never mistaken for an empty one.
 
-Speed: the scan is first pre-aggregated once into cells `grid_factor` times finer than the patch
-voxels (count, coordinate sums and intensity sum per cell; both channels are means of quantities
-linear in the point, so the cell's centroid stands for its points exactly up to sub-voxel alignment).
+Speed: the scan is first pre-aggregated once into cells of 1/`grid_factor` patch voxels (count,
+coordinate sums and intensity sum per cell; both channels are means of quantities linear in the point,
+so the cell's centroid stands for its points exactly up to sub-voxel alignment).
 The cells are bucketed by cube half-edges; one compiled pass over all keypoints (parallel, no Python
 loop) visits the buckets each cube overlaps and scatter-adds into the 64x64 grid. The work per patch is
 then bounded by the number of cells, not points, so it barely grows with the cube size.
 `grid_factor: 0` skips the pre-aggregation (every point its own cell: exact, slower on big cubes).
+The default 1.0 (cells of one voxel, axis-aligned in the sensor frame) keeps 98.5% of the exact patch's
+occupied voxels and the per-patch time at 6.4 m within 3x of 0.4 m; 1.5 and 2.0 are closer to exact
+(99.97%, 99.999%) and about 3.5x. Because the cells are aligned with the sensor axes, a view patch of a
+scan turned about z equals the unturned one exactly only on the exact path, and up to sub-voxel
+shifts of the cell centroids (86% of occupied voxels identical within one code at 1.0) otherwise.
 """
 from __future__ import annotations
 
@@ -45,7 +50,7 @@ class PatchParams:
     cube_size: float = 1.6
     resolution: int = 64
     frame: str = "view"
-    grid_factor: float = 1.5
+    grid_factor: float = 1.0
 
     def __post_init__(self) -> None:
         if not self.cube_size > 0:

@@ -18,7 +18,7 @@ patch:
   cube_size: 1.6       # edge of the cube (m), the paper's neighbourhood radius
   resolution: 64
   frame: view          # view | sensor
-  grid_factor: 1.5     # pre-aggregation cells per patch voxel and axis (finer = closer to exact); 0 = exact
+  grid_factor: 1.0     # pre-aggregation cells per patch voxel and axis (finer = closer to exact); 0 = exact
 pairs:
   neg_per_pos: 6
   negative_min_distance: 2.0

@@ -6,7 +6,7 @@ from datamodules.patches import EMPTY, PatchExtractor, PatchParams, decode, extr
 from datamodules.scans.synthetic.sequence import SyntheticSequence
 
 EXACT = PatchParams(cube_size=1.6, grid_factor=0)
-GRID = PatchParams(cube_size=1.6, grid_factor=1.5)
+GRID = PatchParams(cube_size=1.6)  # the default pre-aggregation
 
 
 def _wall(x: float, spacing: float = 0.01):
@@ -68,7 +68,7 @@ def test_rotating_the_scan_about_z_leaves_view_patches_unchanged(frame):
     angle = np.deg2rad(37.0)
     rot = np.array([[np.cos(angle), -np.sin(angle), 0], [np.sin(angle), np.cos(angle), 0], [0, 0, 1]])
     keys = frame.points[::400]
-    for params, share in ((EXACT, 0.999), (GRID, 0.95)):
+    for params, share in ((EXACT, 0.999), (GRID, 0.85)):  # see the patches module docstring
         a = extract_patches(frame.points, frame.intensity, keys, params)[0]
         b = extract_patches(frame.points @ rot.T, frame.intensity, keys @ rot.T, params)[0]
         occupied = (a[:, 0] > 0) | (b[:, 0] > 0)
@@ -93,7 +93,7 @@ def test_grid_patches_agree_with_exact_ones(frame):
     exact = extract_patches(frame.points, frame.intensity, keys, EXACT)[0]
     grid = extract_patches(frame.points, frame.intensity, keys, GRID)[0]
     occ_e, occ_g = exact[:, 0] > 0, grid[:, 0] > 0
-    assert (occ_e & occ_g).sum() / (occ_e | occ_g).sum() > 0.99
+    assert (occ_e & occ_g).sum() / (occ_e | occ_g).sum() > 0.98
 
 
 def test_decode_selects_channels():
