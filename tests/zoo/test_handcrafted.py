@@ -22,10 +22,13 @@ def _corner(n=6000, seed=1):
     return np.concatenate([floor, wall_x, wall_y])
 
 
-def _rigid(seed=2):
-    rng = np.random.default_rng(seed)
-    q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
-    return q * np.sign(np.linalg.det(q)), np.array([0.3, -0.2, 0.1])
+def _before_and_after_motion(describe, seed=2):
+    """Descriptors of corner keypoints, and of the same keypoints after a rigid motion of the cloud."""
+    q, _ = np.linalg.qr(np.random.default_rng(seed).normal(size=(3, 3)))
+    rot, t = q * np.sign(np.linalg.det(q)), np.array([0.3, -0.2, 0.1])
+    pts = _corner()
+    keys = pts[::300]
+    return describe(pts, keys, 1.0), describe(pts @ rot.T + t, keys @ rot.T + t, 1.0)
 
 
 @pytest.mark.parametrize("name", list(DESCRIPTORS))
@@ -55,21 +58,13 @@ def test_shot_spreads_over_cosines_at_a_corner():
 
 
 def test_shot_is_invariant_to_rigid_motion():
-    pts = _corner()
-    keys = pts[::300]
-    rot, t = _rigid()
-    a = shot(pts, keys, 1.0)
-    b = shot(pts @ rot.T + t, keys @ rot.T + t, 1.0)
+    a, b = _before_and_after_motion(shot)
     similar = (a * b).sum(axis=1)
     assert np.median(similar) > 0.99 and (similar > 0.95).mean() > 0.8
 
 
 def test_3dsc_is_invariant_up_to_its_azimuth_shift():
-    pts = _corner()
-    keys = pts[::300]
-    rot, t = _rigid()
-    a = shape_context_3d(pts, keys, 1.0)
-    b = shape_context_3d(pts @ rot.T + t, keys @ rot.T + t, 1.0)
+    a, b = _before_and_after_motion(shape_context_3d)
     best = np.array([np.linalg.norm(azimuth_shifts(x) - y, axis=1).min() for x, y in zip(a, b)])
     other = np.linalg.norm(a - np.roll(b, 1, axis=0), axis=1)  # another keypoint's descriptor
     assert np.median(best) < 0.5 * np.median(other)
