@@ -2,7 +2,6 @@ import json
 import subprocess
 import sys
 
-import numpy as np
 
 from datamodules.scans.poses import read_poses
 from tests.conftest import REPO
