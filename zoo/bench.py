@@ -1,5 +1,5 @@
-"""`python -m zoo.bench [suites=[simulator,icp,patches,models,handcrafted]]`: the project's benchmarks, figures as ratios to a
-baseline measured in the same run; writes metrics.json and report.md in the run directory."""
+"""`python -m zoo.bench [suites=[simulator,icp,patches,models,handcrafted]]`: the project's benchmarks,
+figures as ratios to a baseline measured in the same run; writes metrics.json and report.md."""
 from __future__ import annotations
 
 import platform

@@ -60,7 +60,8 @@ def main(cfg: DictConfig) -> None:
                "cache_megabytes": sum(f.stat().st_size for f in dm.cache_dir.rglob("*") if f.is_file()) / 2**20}
     rows = ["| split | sequences | keypoints | tracks | patches | positives | pairs |", "|---|---|---|---|---|---|---|"]
     rows += [f"| {split} | {s[split]['sequences']} | {s[split]['keypoints']} | {s[split]['tracks']} | "
-             f"{s[split]['patches']} | {s[split].get('positives', 0)} | {s[split].get('pairs', 0)} |" for split in SPLITS]
+             f"{s[split]['patches']} | {s[split].get('positives', 0)} | {s[split].get('pairs', 0)} |"
+             for split in SPLITS]
     report = [f"# Extraction: {dm.name}\n", f"cache: `{dm.cache_dir}` ({metrics['cache_megabytes']:.0f} MB)\n",
               *rows, "", f"extraction took {s['extraction_seconds']:.1f} s when the cache was built; "
               f"tracks / keypoints: {metrics['track_survival']:.3f}"]
@@ -71,7 +72,8 @@ def main(cfg: DictConfig) -> None:
     for split in ("test", "val"):
         if split in {sp for sp in SPLITS if s[sp].get("pairs")}:
             metrics[f"{split}/raw_l2_fpr95"] = raw_l2_fpr95(dm, split)
-            report.append(f"\nraw-patch L2 baseline on the {split} pairs: FPR95 = {100 * metrics[f'{split}/raw_l2_fpr95']:.2f} %")
+            fpr95 = 100 * metrics[f"{split}/raw_l2_fpr95"]
+            report.append(f"\nraw-patch L2 baseline on the {split} pairs: FPR95 = {fpr95:.2f} %")
             sample_figure(dm, split, cfg.sample_pairs, run_dir / "pairs.png")
             report.append(f"\n![sample {split} pairs](pairs.png)")
             break

@@ -12,7 +12,7 @@ from zoo.module import DescriptorModule
 
 def _train_rate(module: DescriptorModule, batch: int, steps: int, bf16: bool) -> float:
     opt = torch.optim.Adam(module.parameters(), 1e-4)
-    a, b = torch.rand(batch, 2, module.hparams.in_channels, 64, 64), torch.rand(batch, 2, module.hparams.in_channels, 64, 64)
+    a, b = (torch.rand(batch, 2, module.hparams.in_channels, 64, 64) for _ in range(2))
     y = torch.tensor([[1, 0]] * batch)
     module.train()
 

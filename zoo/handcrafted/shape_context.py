@@ -62,6 +62,6 @@ def _shape_context(points, keypoints, poles, reference, index, splits, density, 
             eb = min(int(theta / d_theta), ELEVATION - 1)
             phi = math.atan2(q @ y, q @ x) + math.pi
             ab = min(int(phi / d_phi), AZIMUTH - 1)
-            volume = ((edges[rb + 1] ** 3 - edges[rb] ** 3) / 3.0 * (math.cos(eb * d_theta) - math.cos((eb + 1) * d_theta))
-                      * d_phi)
+            shell = (edges[rb + 1] ** 3 - edges[rb] ** 3) / 3.0
+            volume = shell * (math.cos(eb * d_theta) - math.cos((eb + 1) * d_theta)) * d_phi
             out[k, (rb * ELEVATION + eb) * AZIMUTH + ab] += 1.0 / (density[p] * volume ** (1.0 / 3.0))
