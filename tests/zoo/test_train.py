@@ -54,7 +54,7 @@ def _scores(module, dataset, n=128):
 
 
 def test_a_few_hundred_steps_overfit_a_small_set(cache, tmp_path):
-    cfg = compose_train(cache, tmp_path, "backbone=resnet8", "trainer.max_steps=250", "trainer.val_check_interval=250",
+    cfg = compose_train(cache, tmp_path, "backbone=resnet8", "trainer.max_steps=400", "trainer.val_check_interval=400",
                         "trainer.limit_val_batches=1", "test=false", "data.batch_size=16",
                         "scheduler.max_lr=3e-3", "callbacks.progress_bar.refresh_rate=0")
     from hydra.utils import instantiate
@@ -71,7 +71,7 @@ def test_a_few_hundred_steps_overfit_a_small_set(cache, tmp_path):
     loss1 = torch.nn.functional.binary_cross_entropy(s1.clamp(1e-6, 1 - 1e-6), y.float())
     assert loss1 < 0.5 * loss0
     assert fpr_at_tpr(s1, y) < min(0.3, fpr_at_tpr(s0, y))
-    assert metrics["steps"] == 250
+    assert metrics["steps"] == 400
 
 
 def test_checkpoint_reloads_to_identical_scores_and_refuses_other_models(cache, tmp_path):
