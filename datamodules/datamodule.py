@@ -105,7 +105,7 @@ class PatchPairDataModule(L.LightningDataModule):
         for split in SPLITS:
             stats[split] = self._prepare_split(root, split)
         stats["extraction_seconds"] = time.perf_counter() - start
-        write_json(root / "meta.json", {"complete": True, "description": self._description(), "stats": stats})
+        write_json(root / "meta.json", {"description": self._description(), "stats": stats})
         self.stats = stats
 
     def _prepare_split(self, root: Path, split: str) -> dict:
@@ -138,15 +138,15 @@ class PatchPairDataModule(L.LightningDataModule):
             negatives = negative_pairs(track, world, group, len(positives) * self.pairs.neg_per_pos,
                                        self.pairs.negative_min_distance, rng)
             arrays = {"positives": positives, "negatives": negatives}
+            stats |= {"negatives": len(negatives), "pairs": len(negatives)}
         else:
             count = self.pairs.test_pairs if split == "test" else self.pairs.val_pairs
             pairs, labels = evaluation_pairs(positives, track, world, group, count,
                                              self.pairs.negative_min_distance, rng)
             arrays = {"pairs": pairs, "labels": labels, "positives": positives}
+            stats["pairs"] = len(pairs)
         save_arrays(root / split / "pairs", arrays, {})
-        stats |= {"positives": len(positives), "pairs": len(arrays.get("pairs", arrays.get("negatives")))}
-        if split == "train":
-            stats["negatives"] = len(arrays["negatives"])
+        stats["positives"] = len(positives)
         return stats
 
     def _valid_meta(self, root: Path) -> dict | None:
