@@ -164,12 +164,12 @@ class PatchPairDataModule(L.LightningDataModule):
         return meta
 
     # ---- datasets ---------------------------------------------------------------------------
-    def store(self, split: str) -> PatchStore:
-        """The patches of `split` (after `prepare_data`)."""
+    def store(self, split: str, channels: tuple[str, ...] | None = None) -> PatchStore:
+        """The patches of `split` (after `prepare_data`), with `channels` (default: the config's)."""
         n = self.stats.get(split, {}).get("sequences", 0)
         dirs = [self.cache_dir / split / f"{i:03d}" for i in range(n)]
         sizes = [load_arrays(d)[1]["shapes"]["track"][0] for d in dirs]
-        return PatchStore([d / "patches.npy" for d in dirs], sizes, self.channels)
+        return PatchStore([d / "patches.npy" for d in dirs], sizes, tuple(channels or self.channels))
 
     def pair_arrays(self, split: str) -> dict[str, np.ndarray]:
         loaded = load_arrays(self.cache_dir / split / "pairs")

@@ -11,8 +11,9 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
+from datamodules.cache import load_arrays
 from datamodules.datamodule import PatchPairDataModule
-from datamodules.datasets import PatchStore
+from datamodules.patches import CHANNELS
 from zoo.handcrafted import DESCRIPTORS
 from zoo.handcrafted.neighbourhoods import point_indices
 from zoo.module import DescriptorModule
@@ -21,9 +22,7 @@ from zoo.module import DescriptorModule
 def learned_scores(module: DescriptorModule, dm: PatchPairDataModule, pairs: np.ndarray, split: str = "test",
                    batch: int = 512) -> np.ndarray:
     """Scores of `pairs` (observation indices of `split`) under a trained module."""
-    channels = tuple(module.hparams.channels or ("depth", "intensity"))
-    base = dm.store(split)
-    store = PatchStore(base.files, np.diff(base.offsets).tolist(), channels)
+    store = dm.store(split, tuple(module.hparams.channels or CHANNELS))
     unique, inverse = np.unique(pairs, return_inverse=True)
     with torch.no_grad():
         desc = torch.cat([module.embed(store[chunk]) for chunk in
@@ -43,15 +42,15 @@ def handcrafted_descriptors(method: str, dm: PatchPairDataModule, observations: 
     sequences = dm.build(split)
     for p in np.unique(part):
         sel = np.flatnonzero(part == p)
-        directory = store.files[p].parent
-        frames = np.load(directory / "frame.npy")[observations[sel] - store.offsets[p]]
-        world = np.load(directory / "world.npy")[observations[sel] - store.offsets[p]].astype(np.float64)
+        arrays, _ = load_arrays(store.files[p].parent)  # the validated part the patches come from
+        rows = observations[sel] - store.offsets[p]
+        frames, world = arrays["frame"][rows], arrays["world"][rows].astype(np.float64)
         for f in tqdm(np.unique(frames), desc=f"{method} {sequences[p].name}", unit="frame", leave=False):
             here = sel[frames == f]
             scan = sequences[p][int(f)]
             inv = np.linalg.inv(scan.pose)
-            local = world[frames == f] @ inv[:3, :3].T + inv[:3, 3]
-            keys = scan.points[point_indices(scan.points, local)].astype(np.float64)
+            sensor_frame = world[frames == f] @ inv[:3, :3].T + inv[:3, 3]
+            keys = scan.points[point_indices(scan.points, sensor_frame)].astype(np.float64)
             out[here] = describe(scan.points, keys, radius)
     return out
 

@@ -19,6 +19,7 @@ from torchmetrics.functional.classification import binary_auroc, binary_roc
 
 from datamodules.datamodule import PatchPairDataModule
 from datamodules.errors import DataError
+from datamodules.patches import CHANNELS
 from zoo.app import check_choices, clean_errors, write_outputs
 from zoo.checkpoints import describe, load_module
 from zoo.descriptors import handcrafted_scores, learned_scores
@@ -43,7 +44,7 @@ def checkpoint_files(entries: list[str]) -> list[Path]:
 
 
 def method_name(hparams: dict) -> str:
-    channels = hparams.get("channels") or ["depth", "intensity"]
+    channels = hparams.get("channels") or CHANNELS
     return describe(hparams) + ("" if len(channels) == 2 else f" ({'+'.join(channels)} only)")
 
 

@@ -18,6 +18,7 @@ from torchmetrics import MinMetric
 from torchmetrics.classification import BinaryAUROC, BinaryROC
 
 from datamodules.errors import DataError
+from datamodules.patches import CHANNELS
 from zoo.metrics import FPR95
 from zoo.plots import patch_pairs_figure, roc_figure
 
@@ -122,7 +123,7 @@ class DescriptorModule(L.LightningModule):
         n = self.hparams.figure_pairs
         pick = np.r_[np.flatnonzero(y == 1)[: n // 2], np.flatnonzero(y == 0)[: n - n // 2]]
         return patch_pairs_figure(a[pick].cpu().numpy(), b[pick].cpu().numpy(), y[pick], scores[pick],
-                                  channels=tuple(self.hparams.channels or ("depth", "intensity"))[: a.shape[1]])
+                                  channels=tuple(self.hparams.channels or CHANNELS)[: a.shape[1]])
 
     def test_step(self, batch, batch_idx: int) -> None:
         loss, scores, y = self._step(batch)

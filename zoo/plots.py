@@ -7,9 +7,11 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from datamodules.patches import CHANNELS  # noqa: E402
+
 
 def patch_pairs_figure(a: np.ndarray, b: np.ndarray, labels: np.ndarray, scores: np.ndarray | None = None,
-                       channels: tuple[str, ...] = ("depth", "intensity")) -> plt.Figure:
+                       channels: tuple[str, ...] = CHANNELS) -> plt.Figure:
     """One row per pair: each channel of patch a, then of patch b; empty voxels (below 0) drawn white."""
     n, c = len(a), a.shape[1]
     fig, axes = plt.subplots(n, 2 * c, figsize=(1.6 * 2 * c, 1.7 * n), squeeze=False)

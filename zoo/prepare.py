@@ -70,7 +70,7 @@ def main(cfg: DictConfig) -> None:
         metrics["exact_agreement"] = float(np.mean(agreement))
         report.append(f"\ntracked matches that are true correspondences (simulator): {metrics['exact_agreement']:.3f}")
     for split in ("test", "val"):
-        if split in {sp for sp in SPLITS if s[sp].get("pairs")}:
+        if s[split].get("pairs"):
             metrics[f"{split}/raw_l2_fpr95"] = raw_l2_fpr95(dm, split)
             fpr95 = 100 * metrics[f"{split}/raw_l2_fpr95"]
             report.append(f"\nraw-patch L2 baseline on the {split} pairs: FPR95 = {fpr95:.2f} %")
