@@ -1,12 +1,12 @@
-# python -m zoo.bench suites=[simulator,icp,patches,models,handcrafted]
+# python -m zoo.bench suites=[simulator,icp,patches,models,handcrafted,api]
 defaults:
+  - _self_
   - sensor: hdl64e
   - data: synthetic
   - paths: default
   - hydra: default
-  - _self_
 
-suites: [simulator, icp, patches, models, handcrafted]
+suites: [simulator, icp, patches, models, handcrafted, api]
 simulator:
   frames: 30
   seed: 0
@@ -27,8 +27,8 @@ patches:
   grid_factors: [1.0, 1.5, 2.0]
   repeats: 5
 models:
-  backbones: [zoo.backbones.densenet.DenseNet, zoo.backbones.matchnet.MatchNet, zoo.backbones.resnet8.ResNet8]
-  heads: [zoo.heads.metric.MetricHead, zoo.heads.hinge.HingeHead]
+  backbones: [densenet, matchnet, resnet8]   # zoo.registry.BACKBONES
+  heads: [metric, hinge]                     # zoo.registry.HEADS
   batch_size: 32
   steps: 10
   embed_batch: 512
@@ -39,3 +39,12 @@ handcrafted:
   keypoints: 500
   methods: [fpfh, shot, 3dsc]
   radii: [0.4, 0.8, 1.6, 3.2]
+api:
+  # Descriptor.describe on ~10k keypoints of a real HDL-64E scan, and Descriptor.match of N x N keypoints.
+  scan: ${patches.scan}
+  keypoint_radius: 0.3
+  keypoints: 10000
+  match_size: 1000
+  backbone: densenet
+  head: metric
+  repeats: 3

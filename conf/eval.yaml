@@ -1,11 +1,11 @@
 # python -m zoo.eval ckpts=[PATH,...] handcrafted=[fpfh,shot,3dsc] data=...
 # ckpts: checkpoint files or run / multirun directories (their checkpoints/best.ckpt are collected).
 defaults:
+  - _self_
   - sensor: hdl64e
   - data: synthetic
   - paths: default
   - hydra: default
-  - _self_
 
 ckpts: []
 handcrafted: [fpfh, shot, 3dsc]

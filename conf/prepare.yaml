@@ -1,10 +1,10 @@
 # python -m zoo.prepare data=synthetic|kitti|folder ...: extraction only (keypoints, tracks, patches,
 # pairs) into the cache, with a report of what was extracted.
 defaults:
+  - _self_
   - sensor: hdl64e
   - data: synthetic
   - paths: default
   - hydra: default
-  - _self_
 
 sample_pairs: 8   # pairs shown in the report's patch grid

@@ -1,11 +1,11 @@
 # python -m zoo.simulate out=DIR sensor=hdl64e frames=N seed=S
 # Writes one simulated sequence in KITTI odometry layout (velodyne/*.bin, calib.txt, poses/XX.txt).
 defaults:
+  - _self_
   - sensor: hdl64e
   - data: synthetic
   - paths: default
   - hydra: default
-  - _self_
 
 out: ???
 frames: 20

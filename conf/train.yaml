@@ -1,6 +1,9 @@
 # python -m zoo.train [backbone=densenet|matchnet|resnet8] [head=metric|hinge] [data=...] [experiment=paper]
-# The default trains quickly on a laptop CPU; experiment=paper uses the paper's schedule.
+# The default trains quickly on a laptop CPU (3000 steps, conf/trainer/cpu.yaml); experiment=paper uses the
+# paper's schedule.
+# _self_ first, experiment last: an experiment overrides everything here and in the groups.
 defaults:
+  - _self_
   - sensor: hdl64e
   - data: synthetic
   - backbone: densenet
@@ -11,13 +14,6 @@ defaults:
   - paths: default
   - hydra: default
   - experiment: null
-  - _self_
-
-# The quick default: ~9 minutes of training on a 2-core CPU (3000 steps of 32 items = 64 pairs each).
-trainer:
-  max_steps: 3000
-  val_check_interval: 500
-  limit_val_batches: 20
 
 seed: 0
 ckpt_path: null     # resume from this checkpoint

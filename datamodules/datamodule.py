@@ -15,7 +15,7 @@ import functools
 import json
 import time
 from collections.abc import Callable, Mapping
-from dataclasses import asdict
+from dataclasses import asdict, is_dataclass
 from pathlib import Path
 
 import lightning as L
@@ -26,7 +26,7 @@ from tqdm import tqdm
 from datamodules.cache import DEFAULT_CACHE, clear_temporaries, config_hash, load_arrays, save_arrays, write_json
 from datamodules.datasets import FixedPairs, PatchStore, TrainPairs
 from datamodules.errors import DataError
-from datamodules.extraction import extract_sequence
+from datamodules.extraction import EXTRACTION_VERSION, extract_sequence
 from datamodules.keypoints import KeypointParams
 from datamodules.pairs import PairParams, evaluation_pairs, negative_pairs, positive_pairs
 from datamodules.patches import CHANNELS, PatchParams
@@ -80,7 +80,7 @@ class PatchPairDataModule(L.LightningDataModule):
         source = self.source
         target = source.func if isinstance(source, functools.partial) else source
         kwargs = source.keywords if isinstance(source, functools.partial) else {}
-        return {"source": f"{target.__module__}.{target.__qualname__}",
+        return {"extraction": EXTRACTION_VERSION, "source": f"{target.__module__}.{target.__qualname__}",
                 "source_kwargs": {k: v for k, v in kwargs.items() if k != "cache_dir"},
                 "sequence_arg": self.sequence_arg, "sequences": self.sequences,
                 "keypoints": asdict(self.keypoints), "tracks": asdict(self.tracks),
@@ -90,6 +90,26 @@ class PatchPairDataModule(L.LightningDataModule):
     def cache_dir(self) -> Path:
         """This config's cache directory."""
         return self.cache_root / config_hash(self._description())
+
+    def sequence_records(self, split: str) -> list[dict]:
+        """What identifies the frames of `split`: source, its settings, sequence id (folders resolved) and
+        span — recorded in checkpoints, so `zoo.eval` can tell frames a model was trained on."""
+        description = self._description()
+        records = []
+        for entry in self.sequences[split]:
+            ident, span = (entry["id"], entry.get("span")) if isinstance(entry, Mapping) else (entry, None)
+            if isinstance(ident, str) and Path(ident).exists():
+                ident = str(Path(ident).resolve())
+            records.append({"source": description["source"], "source_kwargs": description["source_kwargs"],
+                            "id": ident, "span": list(span) if span else [0.0, 1.0]})
+        return json.loads(json.dumps(records, default=lambda o: asdict(o) if is_dataclass(o) else str(o)))
+
+    def model_data(self, sensor: str) -> dict:
+        """The data description a checkpoint keeps: patch definition, keypoint sampling, channels, sensor
+        and the train/val frames."""
+        return {"name": self.name, "sensor": sensor, "patch": asdict(self.patch), "keypoints": asdict(self.keypoints),
+                "channels": list(self.channels), "extraction_version": EXTRACTION_VERSION,
+                "trained_on": self.sequence_records("train") + self.sequence_records("val")}
 
     # ---- extraction -------------------------------------------------------------------------
     def prepare_data(self) -> None:

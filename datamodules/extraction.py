@@ -10,6 +10,8 @@ from datamodules.patches import PatchExtractor, PatchParams
 from datamodules.scans.sequence import ScanSequence
 from datamodules.tracks import TrackParams, track, true_match
 
+EXTRACTION_VERSION = 2  # part of the cache key: bump when extraction output changes (2: unmirrored patches)
+
 
 @dataclass
 class Extraction:

@@ -3,8 +3,9 @@
 A patch is the cube of edge `cube_size` centred on a keypoint, split into `resolution` x `resolution` x 1
 voxels along (right, up); the single voxel layer spans the whole cube along the depth axis.
 Frames (`frame`): `view` — depth = horizontal bearing from the sensor to the keypoint, up = sensor z,
-right = up x depth (so the patch looks at the surface from where the sensor saw it, and rotating the
-scan about the sensor's z axis leaves patches unchanged); `sensor` — depth = x, right = y, up = z.
+right = depth x up, the right of a viewer at the sensor looking at the keypoint (so the patch shows the
+surface as the sensor saw it, unmirrored, and rotating the scan about the sensor's z axis leaves patches
+unchanged); `sensor` — the view frame at bearing 0: depth = x, right = -y, up = z.
 Row 0 is the top of the cube, column 0 its left (-right) side.
 
 Channels: `depth` — mean signed offset of the voxel's points from the keypoint along the depth axis,
@@ -160,7 +161,7 @@ def _one(centroid, weight, isum, bucket_keys, bucket_starts, keypoints, k, cube,
     norm = np.sqrt(kx * kx + ky * ky)
     if view and norm > 1e-9:
         dx, dy = kx / norm, ky / norm
-    rx, ry = -dy, dx
+    rx, ry = dy, -dx  # right = depth x up
     total = 0.0
     n_touched = 0
     b = cube / BUCKETS_PER_EDGE

@@ -9,8 +9,10 @@ from pathlib import Path
 
 import torch
 from hydra.errors import InstantiationException
-from omegaconf import OmegaConf
+from hydra.utils import instantiate
+from omegaconf import DictConfig, OmegaConf, open_dict
 
+from datamodules.datamodule import PatchPairDataModule
 from datamodules.errors import DataError
 
 
@@ -37,6 +39,15 @@ def check_choices(values, choices, key: str) -> None:
     unknown = [v for v in values if v not in choices]
     if unknown:
         raise DataError(f"{key}: unknown {unknown}; choose from {', '.join(choices)}")
+
+
+def evaluation_data(cfg: DictConfig) -> PatchPairDataModule:
+    """The DataModule of a data config for evaluation; a folder (one sequence split by spans for training)
+    is evaluated whole."""
+    if cfg.get("name") == "folder":
+        with open_dict(cfg):
+            cfg.sequences = {"train": [], "val": [], "test": [cfg.root]}
+    return instantiate(cfg)
 
 
 def write_outputs(run_dir: str | Path, metrics: dict[str, float], report: str) -> None:

@@ -1,4 +1,4 @@
-"""`python -m zoo.bench [suites=[simulator,icp,patches,models,handcrafted]]`: the project's benchmarks,
+"""`python -m zoo.bench [suites=[simulator,icp,patches,models,handcrafted,api]]`: the project's benchmarks,
 figures as ratios to a baseline measured in the same run; writes metrics.json and report.md."""
 from __future__ import annotations
 
@@ -8,14 +8,16 @@ import hydra
 import torch
 from omegaconf import DictConfig
 
+from datamodules.configs import CONFIG_DIR
+
 from zoo.app import check_choices, clean_errors, write_outputs
-from zoo.benchmarks import handcrafted, icp, models, patches, simulator
+from zoo.benchmarks import api, handcrafted, icp, models, patches, simulator
 
 SUITES = {"simulator": simulator.run, "icp": icp.run, "patches": patches.run, "models": models.run,
-          "handcrafted": handcrafted.run}
+          "handcrafted": handcrafted.run, "api": api.run}
 
 
-@hydra.main(config_path="../conf", config_name="bench", version_base="1.3")
+@hydra.main(config_path=str(CONFIG_DIR), config_name="bench", version_base="1.3")
 @clean_errors
 def main(cfg: DictConfig) -> None:
     check_choices(cfg.suites, SUITES, "suites")

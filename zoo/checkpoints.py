@@ -1,13 +1,34 @@
-"""Reading checkpoints safely: `torch.load(weights_only=True)`, project-only targets, clear mismatches."""
+"""Reading checkpoints safely: `torch.load(weights_only=True)`, models named through the registries,
+checkpoints from before this layout upgraded with a warning that says what was assumed."""
 from __future__ import annotations
 
 import pickle
+import warnings
+from dataclasses import asdict
 from pathlib import Path
 
 import torch
 
 from datamodules.errors import DataError
+from datamodules.keypoints import KeypointParams
+from datamodules.patches import CHANNELS, PatchParams
 from zoo.module import DescriptorModule
+from zoo.registry import BACKBONES, HEADS
+
+MODEL_KEYS = ("backbone", "head", "in_channels", "channels", "data")  # what loading builds; never the optimizer
+
+
+def resolve_checkpoint(path: str | Path) -> Path:
+    """A `.ckpt` file, a run directory (its `checkpoints/best.ckpt`) or a multirun directory holding
+    exactly one run."""
+    path = Path(path)
+    if path.is_dir():
+        found = sorted(path.rglob("checkpoints/best.ckpt"))
+        if len(found) != 1:
+            runs = f"{len(found)} runs" if found else "no checkpoints/best.ckpt"
+            raise DataError(f"{path}: {runs} below this directory; give one run directory or a .ckpt file")
+        return found[0]
+    return path
 
 
 def read_checkpoint(path: str | Path) -> dict:
@@ -24,26 +45,64 @@ def read_checkpoint(path: str | Path) -> dict:
     return ckpt
 
 
+def default_data_info(channels: list[str] | None = None) -> dict:
+    """What a checkpoint without a data description is assumed to have been trained on."""
+    return {"name": "unknown", "sensor": "unknown", "patch": asdict(PatchParams()),
+            "keypoints": asdict(KeypointParams()), "channels": list(channels or CHANNELS), "trained_on": []}
+
+
+def model_config(hparams: dict, path: str | Path) -> dict:
+    """The model's hyper-parameters (`MODEL_KEYS`), with registry names; older checkpoints that named
+    classes by import path are mapped to registered names (no import happens) or refused."""
+    config = {k: hparams[k] for k in MODEL_KEYS if k in hparams}
+    for key, registry in (("backbone", BACKBONES), ("head", HEADS)):
+        part = dict(config.get(key) or {})
+        if "_target_" in part:
+            target = str(part.pop("_target_"))
+            name = registry.name_of(target)
+            if name is None:
+                raise DataError(f"{path}: refusing {key} {target!r}; checkpoints name a registered {key} "
+                                f"({', '.join(registry.names())})")
+            part["name"] = name
+        config[key] = part
+    if config.get("data") is None:
+        # such checkpoints predate the extraction version: their patches were version 1 (mirrored)
+        config["data"] = d = {**default_data_info(config.get("channels")), "extraction_version": 1}
+        warnings.warn(f"{path}: written before checkpoints recorded their data; assuming patch {d['patch']}, "
+                      f"keypoints {d['keypoints']}, channels {d['channels']}, extraction version 1, sensor and "
+                      "training frames unknown", stacklevel=2)
+    return config
+
+
 def describe(hparams: dict) -> str:
-    """'densenet + metric'-style name of the model a checkpoint holds."""
-    return "+".join(str(hparams[k]["_target_"]).rsplit(".", 1)[-1] for k in ("backbone", "head"))
+    """'DenseNet+MetricHead'-style name of the model a checkpoint's hyper-parameters hold."""
+    names = []
+    for key, registry in (("backbone", BACKBONES), ("head", HEADS)):
+        part = hparams[key]
+        entry = registry.get(part["name"]) if "name" in part else None
+        names.append(entry.__name__ if entry else str(part.get("_target_")).rsplit(".", 1)[-1])
+    return "+".join(names)
 
 
 def load_module(path: str | Path) -> DescriptorModule:
-    """The trained module of a checkpoint, in eval mode."""
+    """The trained module of a checkpoint (file or run directory), in eval mode."""
+    path = resolve_checkpoint(path)
     ckpt = read_checkpoint(path)
-    module = DescriptorModule(**ckpt["hyper_parameters"])
+    module = DescriptorModule(**model_config(ckpt["hyper_parameters"], path))
+    state = ckpt["state_dict"]
+    if not module.head.uses_last_conv:  # older hinge checkpoints kept the unused last conv
+        state = {k: v for k, v in state.items() if not k.startswith("backbone.last.")}
     try:
-        module.load_state_dict(ckpt["state_dict"])
+        module.load_state_dict(state)
     except RuntimeError as err:
-        raise DataError(f"{path}: weights do not fit its own model config ({describe(ckpt['hyper_parameters'])}):"
+        raise DataError(f"{path}: weights do not fit its own model config ({module.name}):"
                         f" {str(err).splitlines()[0]}") from None
     return module.eval()
 
 
 def check_resume(path: str | Path, module: DescriptorModule) -> None:
     """A run may resume a checkpoint only of the same model."""
-    saved = read_checkpoint(path)["hyper_parameters"]
+    saved = model_config(read_checkpoint(path)["hyper_parameters"], path)
     mine = module.hparams
     for key in ("backbone", "head", "in_channels"):
         if saved.get(key) != mine.get(key):

@@ -1,19 +1,20 @@
 """`DescriptorModule`: one LightningModule for every backbone x head — a Siamese network (both patches
 of a pair go through the same weights) whose head scores the pair.
 
-It is built from plain config dicts (`backbone`, `head`, `optimizer`), saved as its hyper-parameters,
-so a checkpoint knows how to rebuild its model; only `_target_`s inside the project's packages (and
-`torch.optim` for the optimizer) are ever instantiated from a checkpoint.
+It is built from plain config dicts: `backbone` and `head` name a registry entry (`name: densenet`)
+with its keyword arguments; `data` describes the patches it was trained on (what `Descriptor.describe`
+needs). All are saved as hyper-parameters, so a checkpoint rebuilds its model from names alone. The
+optimizer and scheduler are `torch.optim` classes named exactly (`torch.optim.Adam`), checked before
+Hydra instantiates them; they are never built from a checkpoint that is only loaded.
 """
 from __future__ import annotations
-
-from typing import Any
 
 import lightning as L
 import numpy as np
 import torch
 from hydra.utils import instantiate
 from lightning.pytorch.loggers import TensorBoardLogger
+from torch import nn
 from torchmetrics import MinMetric
 from torchmetrics.classification import BinaryAUROC, BinaryROC
 
@@ -21,35 +22,50 @@ from datamodules.errors import DataError
 from datamodules.patches import CHANNELS
 from zoo.metrics import FPR95
 from zoo.plots import patch_pairs_figure, roc_figure
+from zoo.registry import BACKBONES, HEADS, Registry
 
-ALLOWED_TARGETS = {"backbone": ("zoo.",), "head": ("zoo.",), "optimizer": ("torch.optim.",),
-                   "scheduler": ("torch.optim.lr_scheduler.",)}
+OPTIM_CLASSES = {"optimizer": (torch.optim, torch.optim.Optimizer),
+                 "scheduler": (torch.optim.lr_scheduler, torch.optim.lr_scheduler.LRScheduler)}
 
 
-def check_targets(config: Any, allowed: tuple[str, ...], where: str) -> None:
-    """Refuse any `_target_` in `config` outside the `allowed` module prefixes."""
-    if isinstance(config, dict):
-        target = config.get("_target_")
-        if target is not None and not str(target).startswith(allowed):
-            raise DataError(f"{where}: refusing to instantiate {target!r}; only {', '.join(allowed)}* allowed")
-        for value in config.values():
-            check_targets(value, allowed, where)
-    elif isinstance(config, (list, tuple)):
-        for value in config:
-            check_targets(value, allowed, where)
+def build(registry: Registry, config: dict, key: str, **kwargs) -> nn.Module:
+    """The registry entry named by `config["name"]`, called with the config's other keys and `kwargs`."""
+    if not isinstance(config, dict) or "name" not in config:
+        raise DataError(f"{key}: expected a mapping with a `name` (one of {', '.join(registry.names())})")
+    params = {k: v for k, v in config.items() if k != "name"}
+    return registry.get(config["name"], key)(**params, **kwargs)
+
+
+def check_optim_target(config: dict | None, key: str) -> None:
+    """`config._target_` must name a class of `torch.optim` (or its lr_scheduler module) exactly: no
+    attribute walk (`torch.optim.sgd.torch.save`) and no nested targets."""
+    if config is None:
+        return
+    module, base = OPTIM_CLASSES[key]
+    target = str(config.get("_target_", ""))
+    prefix, _, name = target.rpartition(".")
+    cls = getattr(module, name, None)
+    nested = any(isinstance(v, dict) and "_target_" in v for v in config.values())
+    if prefix != module.__name__ or not (isinstance(cls, type) and issubclass(cls, base)) or nested:
+        raise DataError(f"{key}: refusing to instantiate {target!r}; name a class of {module.__name__} "
+                        f"(e.g. {module.__name__}.{'Adam' if key == 'optimizer' else 'OneCycleLR'})")
 
 
 class DescriptorModule(L.LightningModule):
     def __init__(self, backbone: dict, head: dict, in_channels: int = 2, optimizer: dict | None = None,
-                 scheduler: dict | None = None, channels: list[str] | None = None, figure_pairs: int = 8):
+                 scheduler: dict | None = None, channels: list[str] | None = None, figure_pairs: int = 8,
+                 data: dict | None = None):
+        """`data`: the patch definition, keypoint sampling, sensor and training frames (see
+        `PatchPairDataModule.model_data`), recorded for `Descriptor.describe` and `zoo.eval`."""
         super().__init__()
-        for key, value in (("backbone", backbone), ("head", head), ("optimizer", optimizer),
-                           ("scheduler", scheduler)):
-            check_targets(value, ALLOWED_TARGETS[key], key)
+        check_optim_target(optimizer, "optimizer")
+        check_optim_target(scheduler, "scheduler")
         self.save_hyperparameters()
-        self.backbone = instantiate(backbone, in_channels=in_channels)
+        self.backbone = build(BACKBONES, backbone, "backbone", in_channels=in_channels)
         trunk_size, descriptor_size = self.backbone.shapes()
-        self.head = instantiate(head, descriptor_size=descriptor_size, trunk_size=trunk_size)
+        self.head = build(HEADS, head, "head", descriptor_size=descriptor_size, trunk_size=trunk_size)
+        if not self.head.uses_last_conv:  # replaced by the head's layers: no unused weights (DDP needs all used)
+            self.backbone.last = nn.Identity()
         self.val_fpr95, self.test_fpr95 = FPR95(), FPR95()
         self.val_auc, self.test_auc = BinaryAUROC(), BinaryAUROC()
         self.val_roc, self.test_roc = BinaryROC(), BinaryROC()
@@ -59,14 +75,17 @@ class DescriptorModule(L.LightningModule):
         self.to(memory_format=torch.channels_last)  # ~1.4x faster convolutions on CPU
 
     @property
+    def name(self) -> str:
+        """'DenseNet+MetricHead'-style name of the model."""
+        return f"{type(self.backbone).__name__}+{type(self.head).__name__}"
+
+    @property
     def descriptor_size(self) -> int:
         return self.head.descriptor_size
 
     def embed(self, patches: torch.Tensor) -> torch.Tensor:
         """(B, C, 64, 64) patches -> (B, descriptor_size) descriptors."""
-        features = self.backbone.trunk(patches.contiguous(memory_format=torch.channels_last))
-        if self.head.uses_last_conv:
-            features = self.backbone.last(features)
+        features = self.backbone.last(self.backbone.trunk(patches.contiguous(memory_format=torch.channels_last)))
         return self.head.embed(features)
 
     def forward(self, a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:

@@ -1,4 +1,5 @@
-"""Figures people would rather look at than read: patch pairs (both channels) and ROC curves."""
+"""Figures people would rather look at than read: patch pairs (both channels), ROC curves and object
+alignments before and after."""
 from __future__ import annotations
 
 import matplotlib
@@ -6,6 +7,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from mpl_toolkits.mplot3d.art3d import Line3DCollection  # noqa: E402
 
 from datamodules.patches import CHANNELS  # noqa: E402
 
@@ -44,5 +46,35 @@ def roc_figure(curves: dict[str, tuple[np.ndarray, np.ndarray]], fpr95: dict[str
     ax.set_xlabel("false-positive rate")
     ax.set_ylabel("true-positive rate")
     ax.legend(fontsize=8, loc="lower right")
+    fig.tight_layout()
+    return fig
+
+
+def alignment_figure(a: np.ndarray, b: np.ndarray, aligned: np.ndarray | None, src: np.ndarray, dst: np.ndarray,
+                     inliers: np.ndarray, title: str = "", max_lines: int = 150) -> plt.Figure:
+    """An object of scans a and b (sensor frames): before, as seen, with correspondences `src` -> `dst`
+    (green: inlier, red: outlier; at most `max_lines` drawn); after, a's points `aligned` onto b
+    (None: no motion was found)."""
+    fig = plt.figure(figsize=(11, 5))
+    both = np.concatenate([a, b])
+    centre, half = both.mean(0), (both.max(0) - both.min(0)).max() / 2 + 0.2
+    shown = np.linspace(0, len(src) - 1, min(len(src), max_lines)).round().astype(int)
+    for k, (points, name) in enumerate(((a, "before"), (aligned, "after"))):
+        ax = fig.add_subplot(1, 2, k + 1, projection="3d")
+        if points is None:
+            ax.text2D(0.5, 0.5, "no motion found", transform=ax.transAxes, ha="center")
+        else:
+            ax.scatter(*points.T, s=2, c="tab:blue", label="scan t")
+        ax.scatter(*b.T, s=2, c="tab:orange", label="scan t+gap")
+        if k == 0 and len(shown):
+            colours = np.where(inliers[shown, None], [[0.1, 0.7, 0.1, 0.8]], [[0.85, 0.1, 0.1, 0.5]])
+            ax.add_collection3d(Line3DCollection(np.stack([src[shown], dst[shown]], 1), colors=colours, lw=0.6))
+        for axis, c in zip("xyz", centre):
+            getattr(ax, f"set_{axis}lim")(c - half, c + half)
+        ax.set_box_aspect((1, 1, 1))
+        ax.set_title(name, fontsize=9)
+        ax.tick_params(labelsize=6)
+        ax.legend(fontsize=7, loc="upper left", markerscale=4)
+    fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     return fig

@@ -1,9 +1,10 @@
 """`python -m zoo.prepare data=...`: run only the extraction and report what it produced.
 
-Writes into the run directory `poses.txt` (the poses used for the first sequence, KITTI rows in the
-sensor frame relative to its first frame — ICP estimates where the source had none), `metrics.json`,
-`report.md` and `pairs.png` (sample positive and negative patch pairs, both channels), and prints the
-raw-patch L2 baseline FPR95 on the test pairs: what a learned descriptor must beat.
+Writes into the run directory `poses.txt` (the poses used for the first sequence, all of its frames
+where the splits are spans of one folder: KITTI rows in the sensor frame relative to its first frame,
+ICP estimates where the source had none, to pass back as `data.poses=`), `metrics.json`, `report.md`
+and `pairs.png` (sample positive and negative patch pairs, both channels), and prints the raw-patch L2
+baseline FPR95 on the test pairs: what a learned descriptor must beat.
 """
 from __future__ import annotations
 
@@ -15,8 +16,10 @@ import torch
 from hydra.utils import instantiate
 from omegaconf import DictConfig
 
+from datamodules.configs import CONFIG_DIR
 from datamodules.datamodule import SPLITS, PatchPairDataModule
 from datamodules.scans.poses import relative_to_first, write_poses
+from datamodules.scans.span import FrameSpan
 from zoo.app import clean_errors, write_outputs
 from zoo.metrics import fpr_at_tpr
 from zoo.plots import patch_pairs_figure
@@ -42,7 +45,7 @@ def sample_figure(dm: PatchPairDataModule, split: str, count: int, path: Path) -
     fig.savefig(path, dpi=80)
 
 
-@hydra.main(config_path="../conf", config_name="prepare", version_base="1.3")
+@hydra.main(config_path=str(CONFIG_DIR), config_name="prepare", version_base="1.3")
 @clean_errors
 def main(cfg: DictConfig) -> None:
     dm: PatchPairDataModule = instantiate(cfg.data)
@@ -50,7 +53,8 @@ def main(cfg: DictConfig) -> None:
     run_dir = Path(cfg.paths.output_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     first = next(dm.build(split)[0] for split in SPLITS if dm.sequences[split])
-    write_poses(run_dir / "poses.txt", relative_to_first(first.poses))
+    whole = first.base if isinstance(first, FrameSpan) else first
+    write_poses(run_dir / "poses.txt", relative_to_first(whole.poses))
     s = dm.stats
     total = {k: sum(s[split].get(k, 0) for split in SPLITS) for k in ("keypoints", "tracks", "patches")}
     metrics = {**total, "positives": s["train"].get("positives", 0), "negatives": s["train"].get("negatives", 0),

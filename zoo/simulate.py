@@ -9,11 +9,12 @@ from hydra.utils import instantiate
 from omegaconf import DictConfig
 from tqdm import tqdm
 
+from datamodules.configs import CONFIG_DIR
 from datamodules.scans.kitti import write_odometry
 from zoo.app import clean_errors, write_outputs
 
 
-@hydra.main(config_path="../conf", config_name="simulate", version_base="1.3")
+@hydra.main(config_path=str(CONFIG_DIR), config_name="simulate", version_base="1.3")
 @clean_errors
 def main(cfg: DictConfig) -> None:
     sequence = instantiate(cfg.data.source)(seed=cfg.seed, frames=cfg.frames)

@@ -1,4 +1,5 @@
-"""`python -m zoo.train`: fit a descriptor, then test its best checkpoint on the fixed test pairs.
+"""`python -m zoo.train`: fit a descriptor, then test its best checkpoint on the fixed test pairs
+(the in-memory weights where none was saved, as with `fast_dev_run`).
 
 Writes into the run directory `metrics.json` (test/fpr95, test/auc, val/fpr95_best, params,
 train_seconds, ...), `report.md`, `roc.png`, `checkpoints/best.ckpt` and `last.ckpt`, and TensorBoard
@@ -16,19 +17,23 @@ import torch
 from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
+from datamodules.configs import CONFIG_DIR
 from datamodules.datamodule import PatchPairDataModule
 from zoo.app import clean_errors, write_outputs
-from zoo.checkpoints import check_resume, describe
+from zoo.checkpoints import check_resume
 from zoo.module import DescriptorModule
 from zoo.plots import roc_figure
 
 
-def build_module(cfg: DictConfig, in_channels: int, channels: list[str]) -> DescriptorModule:
+def build_module(cfg: DictConfig, in_channels: int, channels: list[str], data: dict | None = None
+                 ) -> DescriptorModule:
+    """The configured model; `data` is what its checkpoint records of the training data."""
     def plain(node):
         return None if node is None else OmegaConf.to_container(node, resolve=True)
 
     return DescriptorModule(backbone=plain(cfg.backbone), head=plain(cfg.head), in_channels=in_channels,
-                            optimizer=plain(cfg.optimizer), scheduler=plain(cfg.scheduler), channels=channels)
+                            optimizer=plain(cfg.optimizer), scheduler=plain(cfg.scheduler), channels=channels,
+                            data=data)
 
 
 def train(cfg: DictConfig) -> dict[str, float]:
@@ -36,7 +41,7 @@ def train(cfg: DictConfig) -> dict[str, float]:
     L.seed_everything(cfg.seed, workers=True)
     run_dir = Path(cfg.paths.output_dir)
     dm: PatchPairDataModule = instantiate(cfg.data)
-    module = build_module(cfg, dm.in_channels, list(dm.channels))
+    module = build_module(cfg, dm.in_channels, list(dm.channels), dm.model_data(cfg.sensor.name))
     if cfg.ckpt_path:
         check_resume(cfg.ckpt_path, module)
     callbacks = [instantiate(c) for c in cfg.callbacks.values()]
@@ -52,10 +57,12 @@ def train(cfg: DictConfig) -> dict[str, float]:
                "train_pairs_per_s": 2 * dm.batch_size * trainer.global_step * trainer.world_size / train_seconds,
                "val/fpr95_best": float(module.val_fpr95_best.compute())}
     if cfg.test:  # on every rank: the test loop is distributed like the others
-        trainer.test(module, datamodule=dm, ckpt_path="best", weights_only=True)
+        best = trainer.checkpoint_callback.best_model_path if trainer.checkpoint_callback else ""
+        # fast_dev_run saves no checkpoint: then the in-memory weights are tested
+        trainer.test(module, datamodule=dm, ckpt_path="best" if best else None, weights_only=True)
         metrics |= {k: float(v) for k, v in trainer.callback_metrics.items() if k.startswith("test/")}
         if module.test_curve is not None:
-            name = describe(module.hparams)
+            name = module.name
             roc_figure({name: module.test_curve}, {name: metrics["test/fpr95"]}).savefig(run_dir / "roc.png", dpi=100)
     if trainer.is_global_zero:
         write_outputs(run_dir, metrics, report(cfg, dm, metrics))
@@ -66,13 +73,13 @@ def report(cfg: DictConfig, dm: PatchPairDataModule, metrics: dict[str, float]) 
     rows = "\n".join(f"| {k} | {v:.4g} |" for k, v in metrics.items())
     test = (f"test FPR95 {100 * metrics['test/fpr95']:.2f} %, AUC {metrics['test/auc']:.4f}\n\n![ROC](roc.png)\n"
             if "test/fpr95" in metrics else "no test run\n")
-    return (f"# Training: {cfg.backbone._target_.rsplit('.', 1)[-1]} + {cfg.head._target_.rsplit('.', 1)[-1]}"
-            f" on {dm.name} (channels {', '.join(dm.channels)})\n\n{test}\n| metric | value |\n|---|---|\n{rows}\n\n"
+    return (f"# Training: {cfg.backbone.name} + {cfg.head.name} on {dm.name} (channels {', '.join(dm.channels)})"
+            f"\n\n{test}\n| metric | value |\n|---|---|\n{rows}\n\n"
             f"checkpoints: `checkpoints/best.ckpt`, `checkpoints/last.ckpt`; "
             f"TensorBoard: `tensorboard --logdir {Path(cfg.paths.output_dir).parent}`\n")
 
 
-@hydra.main(config_path="../conf", config_name="train", version_base="1.3")
+@hydra.main(config_path=str(CONFIG_DIR), config_name="train", version_base="1.3")
 @clean_errors
 def main(cfg: DictConfig) -> float:
     torch.set_float32_matmul_precision("high")

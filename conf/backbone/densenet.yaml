@@ -1,5 +1,5 @@
 # The paper's DenseNet tower: 256-d descriptor, the smallest backbone.
-_target_: zoo.backbones.densenet.DenseNet
+name: densenet   # zoo.registry.BACKBONES
 stem_channels: 16
 growth_rate: 4
 block_layers: 2

@@ -12,5 +12,5 @@ lr_monitor:
   _target_: lightning.pytorch.callbacks.LearningRateMonitor
   logging_interval: step
 progress_bar:
-  _target_: lightning.pytorch.callbacks.TQDMProgressBar
+  _target_: zoo.progress.StepProgressBar
   refresh_rate: 20

@@ -3,11 +3,11 @@ accelerator: cpu
 devices: 1
 precision: ${cpu_precision:}   # bf16-mixed on CPUs with bfloat16 units, else 32-true
 max_epochs: 1
-max_steps: -1
+max_steps: 3000   # the quick default: ~9 minutes on a 2-core CPU (3000 steps of 32 items = 64 pairs each)
 limit_train_batches: 1.0
-limit_val_batches: 1.0
+limit_val_batches: 20
 limit_test_batches: 1.0
-val_check_interval: 1.0
+val_check_interval: 500
 log_every_n_steps: 20
 default_root_dir: ${paths.output_dir}
 enable_model_summary: true

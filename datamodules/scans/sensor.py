@@ -2,14 +2,14 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 from omegaconf import OmegaConf
 
+from datamodules.configs import CONFIG_DIR
 from datamodules.errors import DataError
 
-SENSOR_CONFIGS = Path(__file__).resolve().parents[2] / "conf" / "sensor"
+SENSOR_CONFIGS = CONFIG_DIR / "sensor"
 
 
 @dataclass(frozen=True)

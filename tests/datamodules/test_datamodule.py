@@ -6,6 +6,7 @@ import torch
 from hydra import compose, initialize_config_dir
 from hydra.utils import instantiate
 
+from datamodules import datamodule
 from datamodules.datamodule import PatchPairDataModule
 from datamodules.errors import DataError
 from datamodules.scans.synthetic.sequence import SyntheticSequence
@@ -63,6 +64,12 @@ def test_channels_are_selectable_without_new_extraction(prepared):
     depth.setup()
     a, _, _ = next(iter(depth.val_dataloader()))
     assert a.shape[2] == 1 and depth.in_channels == 1
+
+
+def test_cache_dir_changes_with_the_extraction_version(tmp_path, monkeypatch):
+    before = tiny(tmp_path).cache_dir
+    monkeypatch.setattr(datamodule, "EXTRACTION_VERSION", datamodule.EXTRACTION_VERSION + 1)
+    assert tiny(tmp_path).cache_dir != before
 
 
 def test_corrupted_cache_is_detected_and_rebuilt(tmp_path):

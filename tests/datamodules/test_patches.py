@@ -30,7 +30,7 @@ def test_plane_at_known_offset_gives_constant_depth(params):
 
 def test_one_point_lands_in_its_voxel():
     key = np.array([[10.0, 0.0, 0.0]])
-    point = np.array([[10.1, 0.2625, -0.3125]])  # right +0.2625 m, up -0.3125 m, depth +0.1 m
+    point = np.array([[10.1, -0.2625, -0.3125]])  # right (-y here) +0.2625 m, up -0.3125 m, depth +0.1 m
     patch = decode(extract_patches(point, np.array([0.42]), key, EXACT)[0])[0]
     occupied = np.argwhere(patch[0] != EMPTY)
     assert occupied.tolist() == [[44, 42]]  # row (0 = top) 0.8+0.3125 = 44.5 voxels down; col 42.5
@@ -38,9 +38,22 @@ def test_one_point_lands_in_its_voxel():
     assert patch[1, 44, 42] == pytest.approx(0.42, abs=1 / 254)
 
 
+@pytest.mark.parametrize("frame, key, point", [
+    ("view", [10, 0, 0], [10, -0.5125, 0.3125]),   # looking along +x, right is -y
+    ("view", [0, 10, 0], [0.5125, 10, 0.3125]),    # along +y, right is +x
+    ("view", [-10, 0, 0], [-10, 0.5125, 0.3125]),  # along -x, right is +y
+    ("sensor", [0, 10, 0], [0, 9.4875, 0.3125]),   # fixed frame: right is -y wherever the keypoint is
+])
+def test_a_point_on_the_viewer_right_lands_right_of_centre(frame, key, point):
+    params = PatchParams(cube_size=1.6, frame=frame, grid_factor=0)
+    patch = extract_patches(np.array([point]), np.array([0.5]), np.array([key], float), params)[0][0]
+    (row, col), = np.argwhere(patch[0] > 0).tolist()
+    assert (row, col) == (19, 52)  # 0.3125 m above, 0.5125 m right of the centre: 12.5 and 20.5 voxels
+
+
 def test_empty_voxels_stay_distinguishable_from_zero_values():
     # A dark point (intensity 0) at the near face of the cube: both channels read 0, not EMPTY.
-    point = np.array([[9.2 + 1e-6, 0.0125, 0.0125]])
+    point = np.array([[9.2 + 1e-6, -0.0125, 0.0125]])
     codes, _ = extract_patches(point, np.array([0.0]), np.array([[10.0, 0.0, 0.0]]), EXACT)
     patch = decode(codes)[0]
     assert (patch[:, 31, 32] == 0.0).all()
@@ -82,7 +95,7 @@ def test_counts_match_brute_force(frame):
     pts = frame.points.astype(np.float64)
     for k, n in zip(keys, counts):
         d = np.array([k[0], k[1], 0.0]) / np.hypot(k[0], k[1])
-        r = np.array([-d[1], d[0], 0.0])
+        r = np.array([d[1], -d[0], 0.0])
         o = pts - k
         inside = (np.abs(o @ d) <= 0.8) & (np.abs(o @ r) < 0.8) & (np.abs(o[:, 2]) < 0.8)
         assert n == inside.sum()

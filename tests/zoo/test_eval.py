@@ -3,6 +3,7 @@ import json
 import subprocess
 import sys
 
+import pytest
 import torch
 
 from tests.conftest import REPO
@@ -14,20 +15,24 @@ def _run(module, *args):
                           timeout=900)
 
 
-def test_eval_on_a_tiny_generated_set_writes_all_its_files(tmp_path):
+# SHOT and 3DSC go the same way as FPFH and have their own tests (test_handcrafted.py); all three: slow.
+@pytest.mark.parametrize("handcrafted", [pytest.param(["FPFH"], id="fpfh"),
+                                         pytest.param(["FPFH", "SHOT", "3DSC"], id="all", marks=pytest.mark.slow)])
+def test_eval_on_a_tiny_generated_set_writes_all_its_files(handcrafted, tmp_path):
     cache = f"paths.cache_dir={tmp_path / 'cache'}"
     res = _run("zoo.train", *TINY_DATA, *SHORT, cache, "test=false", f"hydra.run.dir={tmp_path / 'train'}")
     assert res.returncode == 0, res.stderr[-2000:]
     out = tmp_path / "eval"
-    res = _run("zoo.eval", *TINY_DATA, cache, f"ckpts=[{tmp_path / 'train'}]", "handcrafted=[fpfh,shot,3dsc]",
-               "max_pairs=200", f"hydra.run.dir={out}")
+    res = _run("zoo.eval", *TINY_DATA, cache, f"ckpts=[{tmp_path / 'train'}]",
+               f"handcrafted=[{','.join(handcrafted).lower()}]", "max_pairs=200", f"hydra.run.dir={out}")
     assert res.returncode == 0, res.stderr[-2000:]
     metrics = json.loads((out / "metrics.json").read_text())
-    for name in ("DenseNet+MetricHead", "FPFH", "SHOT", "3DSC"):
+    for name in ("DenseNet+MetricHead", *handcrafted):
         assert 0.0 <= metrics[f"fpr95/{name}"] <= 1.0 and 0.0 <= metrics[f"auc/{name}"] <= 1.0
     rows = list(csv.DictReader(open(out / "results.csv")))
-    assert [r["feature_size"] for r in rows] == ["256", "33", "352", "1980"]
-    assert (out / "roc.png").stat().st_size > 10_000 and "| SHOT | 352 |" in (out / "report.md").read_text()
+    sizes = {"FPFH": "33", "SHOT": "352", "3DSC": "1980"}
+    assert [r["feature_size"] for r in rows] == ["256", *(sizes[h] for h in handcrafted)]
+    assert (out / "roc.png").stat().st_size > 10_000 and "| FPFH | 33 |" in (out / "report.md").read_text()
 
 
 def test_missing_or_foreign_checkpoint(tmp_path):
@@ -39,3 +44,17 @@ def test_missing_or_foreign_checkpoint(tmp_path):
                 "state_dict": {"backbone.trunk.0.weight": torch.zeros(3)}}, bad)
     res = _run("zoo.eval", f"ckpts=[{bad}]", f"hydra.run.dir={tmp_path / 'b'}")
     assert res.returncode == 2 and "weights do not fit" in res.stderr and "Traceback" not in res.stderr
+
+
+def test_eval_refuses_other_patches_and_names_frames_the_model_trained_on(tmp_path):
+    cache = f"paths.cache_dir={tmp_path / 'cache'}"
+    res = _run("zoo.train", *TINY_DATA, *SHORT, cache, "test=false", f"hydra.run.dir={tmp_path / 'train'}")
+    assert res.returncode == 0, res.stderr[-2000:]
+    res = _run("zoo.eval", *TINY_DATA, cache, f"ckpts=[{tmp_path / 'train'}]", "data.patch.cube_size=3.2",
+               "handcrafted=[]", f"hydra.run.dir={tmp_path / 'a'}")
+    assert res.returncode == 2 and "Traceback" not in res.stderr
+    assert "data.patch.cube_size=3.2, but" in res.stderr and "was trained with cube_size=1.6" in res.stderr
+    res = _run("zoo.eval", *TINY_DATA, cache, f"ckpts=[{tmp_path / 'train'}]", "data.sequences.test=[0]",
+               "handcrafted=[]", "max_pairs=100", f"hydra.run.dir={tmp_path / 'b'}")
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert "was trained on frames this evaluation scores: 0 span [0, 1]" in res.stderr

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from zoo.handcrafted import DESCRIPTORS
+from zoo.registry import HANDCRAFTED
 from zoo.handcrafted.shape_context import azimuth_shifts, shape_context_3d
 from zoo.handcrafted.shot import shot
 
@@ -31,9 +31,9 @@ def _before_and_after_motion(describe, seed=2):
     return describe(pts, keys, 1.0), describe(pts @ rot.T + t, keys @ rot.T + t, 1.0)
 
 
-@pytest.mark.parametrize("name", list(DESCRIPTORS))
+@pytest.mark.parametrize("name", HANDCRAFTED.names())
 def test_sizes_and_finite_values(name):
-    fn, size = DESCRIPTORS[name]
+    fn, size = HANDCRAFTED.get(name), HANDCRAFTED.info(name)["size"]
     pts = _corner()
     out = fn(pts, pts[::500], 0.8)
     assert out.shape == (len(pts[::500]), size) and np.isfinite(out).all()
@@ -82,14 +82,14 @@ def test_repeated_keypoints_get_repeated_descriptors():
     pts = _corner()
     keys = pts[[10, 500, 10, 900, 500]]
     for name in ("fpfh", "shot"):  # 3DSC draws a random azimuth reference per keypoint, as PCL does
-        fn = DESCRIPTORS[name][0]
+        fn = HANDCRAFTED.get(name)
         d = fn(pts, keys, 0.8)
         assert len(d) == 5 and np.array_equal(d[0], d[2]) and np.array_equal(d[1], d[4]), name
 
 
 def test_fpfh_histograms_are_normalised():
     pts = _corner()
-    d = DESCRIPTORS["fpfh"][0](pts, pts[::400], 0.8)
+    d = HANDCRAFTED.get("fpfh")(pts, pts[::400], 0.8)
     sums = d.reshape(len(d), 3, 11).sum(axis=2)
     # Open3D: each angle histogram is the keypoint's SPFH (sum 100) plus the normalised weighted
     # neighbour SPFHs (sum 100)

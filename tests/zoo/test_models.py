@@ -1,6 +1,7 @@
 import pytest
 import torch
 
+from datamodules.errors import DataError
 from zoo.backbones.base import Backbone
 from zoo.backbones.densenet import DenseNet
 from zoo.backbones.matchnet import MatchNet
@@ -34,8 +35,9 @@ def test_heads_score_and_loss():
     a, b = torch.randn(6, 256), torch.randn(6, 256)
     labels = torch.tensor([1, 0, 1, 0, 1, 0])
     metric = MetricHead(256, 2048)
-    p = metric.score(a, b)
-    assert p.shape == (6,) and ((p >= 0) & (p <= 1)).all()
+    s, logits = metric.score(a, b), metric.logits(a, b)
+    assert s.shape == (6,)  # the logit difference: sigmoid of it is P(match)
+    torch.testing.assert_close(s.sigmoid(), logits.softmax(dim=1)[:, 1])
     assert metric.loss(a, b, labels).item() > 0
     hinge = HingeHead(256, 2048, margin=1.0)
     assert torch.allclose(hinge.score(a, b), -torch.linalg.vector_norm(a - b, dim=1))
@@ -47,9 +49,9 @@ def test_heads_score_and_loss():
     assert hinge.embed(torch.randn(4, 32, 8, 8)).shape == (4, 256)
 
 
-@pytest.mark.parametrize("head", ["zoo.heads.metric.MetricHead", "zoo.heads.hinge.HingeHead"])
+@pytest.mark.parametrize("head", ["metric", "hinge"])
 def test_siamese_weights_are_shared(head):
-    module = DescriptorModule({"_target_": "zoo.backbones.densenet.DenseNet"}, {"_target_": head}).eval()
+    module = DescriptorModule({"name": "densenet"}, {"name": head}).eval()
     assert sum(isinstance(m, Backbone) for m in module.modules()) == 1  # one tower for both patches
     x, y = torch.rand(4, 2, 64, 64), torch.rand(4, 2, 64, 64)
     with torch.no_grad():
@@ -59,8 +61,23 @@ def test_siamese_weights_are_shared(head):
         torch.testing.assert_close(module(x, y), module.head.score(module.embed(x), module.embed(y)))
 
 
-def test_foreign_targets_are_refused():
-    from datamodules.errors import DataError
+def test_models_are_built_by_registered_name_only():
+    with pytest.raises(DataError, match="backbone: unknown backbone 'os.system'; choose from densenet, matchnet"):
+        DescriptorModule({"name": "os.system"}, {"name": "metric"})
+    with pytest.raises(DataError, match="backbone: expected a mapping with a `name`"):
+        DescriptorModule({"_target_": "zoo.backbones.densenet.DenseNet"}, {"name": "metric"})
 
-    with pytest.raises(DataError, match="refusing to instantiate 'os.system'"):
-        DescriptorModule({"_target_": "os.system"}, {"_target_": "zoo.heads.metric.MetricHead"})
+
+@pytest.mark.parametrize("target", ["zoo.module.np.save", "torch.optim.sgd.torch.save", "torch.optim.adam",
+                                    "os.system", "torch.save"])
+def test_optimizer_targets_must_name_an_optimizer_class(target):
+    with pytest.raises(DataError, match="optimizer: refusing to instantiate"):
+        DescriptorModule({"name": "resnet8"}, {"name": "metric"}, optimizer={"_target_": target, "_partial_": True})
+    with pytest.raises(DataError, match="scheduler: refusing to instantiate"):
+        DescriptorModule({"name": "resnet8"}, {"name": "metric"}, scheduler={"_target_": target})
+
+
+def test_hinge_models_have_no_unused_weights():
+    module = DescriptorModule({"name": "densenet"}, {"name": "hinge"})
+    module(torch.rand(2, 2, 64, 64), torch.rand(2, 2, 64, 64)).sum().backward()
+    assert all(p.grad is not None for p in module.parameters())  # DDP needs every parameter used

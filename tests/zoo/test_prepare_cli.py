@@ -2,8 +2,12 @@ import json
 import subprocess
 import sys
 
+import numpy as np
 
-from datamodules.scans.poses import read_poses
+from datamodules.scans.folder import FolderSequence
+from datamodules.scans.io import write_bin
+from datamodules.scans.poses import read_poses, relative_to_first, write_poses
+from datamodules.scans.synthetic.sequence import SyntheticSequence
 from tests.conftest import REPO
 
 TINY = ["data.source.frames=5", "data.sequences.train=[0]", "data.sequences.val=[1]", "data.sequences.test=[2]",
@@ -23,6 +27,24 @@ def test_prepare_writes_poses_metrics_report_and_pairs(tmp_path):
     assert 0.5 < metrics["test/raw_l2_fpr95"] <= 1.0  # raw patches are near chance
     assert len(read_poses(run / "poses.txt")) == 5
     assert (run / "pairs.png").stat().st_size > 10_000 and "pairs.png" in (run / "report.md").read_text()
+
+
+def test_prepare_on_a_folder_writes_the_poses_of_all_its_frames(tmp_path):
+    root, run = tmp_path / "drive", tmp_path / "run"
+    root.mkdir()
+    seq = SyntheticSequence("hdl32e", seed=3, frames=20)  # spans: train 10 frames, val 5, test 5
+    for i, scan in enumerate(seq):
+        write_bin(root / f"{i:04d}.bin", scan.points, scan.intensity)
+    exact = relative_to_first(seq.poses)
+    write_poses(tmp_path / "exact.txt", exact)
+    res = subprocess.run([sys.executable, "-m", "zoo.prepare", "data=folder", "sensor=hdl32e", f"data.root={root}",
+                          f"data.poses={tmp_path / 'exact.txt'}", "data.keypoints.radius=1.5",
+                          "data.pairs.test_pairs=300", "data.pairs.val_pairs=100",
+                          f"paths.cache_dir={tmp_path / 'cache'}", f"hydra.run.dir={run}"],
+                         cwd=REPO, capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stderr
+    assert len(read_poses(run / "poses.txt")) == 20
+    np.testing.assert_allclose(FolderSequence(root, poses=run / "poses.txt").poses, exact, atol=1e-6)
 
 
 def test_bad_value_on_the_command_line(tmp_path):

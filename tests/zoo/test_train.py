@@ -46,6 +46,12 @@ def test_every_backbone_and_head_runs_fast_dev_run(backbone, head, cache, tmp_pa
                                                                       head == "metric" else 256)
 
 
+def test_fast_dev_run_tests_the_in_memory_weights(cache, tmp_path):
+    metrics = train(compose_train(cache, tmp_path, "+trainer.fast_dev_run=true", "test=true"))
+    assert metrics["steps"] == 1 and np.isfinite(metrics["test/fpr95"])
+    assert "test FPR95" in (tmp_path / "report.md").read_text()
+
+
 def _scores(module, dataset, n=128):
     a, b, y = zip(*(dataset[i] for i in range(n)))
     with torch.no_grad():
@@ -67,8 +73,8 @@ def test_a_few_hundred_steps_overfit_a_small_set(cache, tmp_path):
     metrics = train(cfg)
     after = load_module(tmp_path / "checkpoints" / "last.ckpt")
     s1, _ = _scores(after, fixed)
-    loss0 = torch.nn.functional.binary_cross_entropy(s0.clamp(1e-6, 1 - 1e-6), y.float())
-    loss1 = torch.nn.functional.binary_cross_entropy(s1.clamp(1e-6, 1 - 1e-6), y.float())
+    loss0 = torch.nn.functional.binary_cross_entropy_with_logits(s0, y.float())  # scores: logit differences
+    loss1 = torch.nn.functional.binary_cross_entropy_with_logits(s1, y.float())
     assert loss1 < 0.5 * loss0
     assert fpr_at_tpr(s1, y) < min(0.3, fpr_at_tpr(s0, y))
     assert metrics["steps"] == 400
@@ -124,8 +130,10 @@ def test_two_config_multirun(cache, tmp_path):
     assert all(np.isfinite(json.loads(r.read_text())["test/fpr95"]) for r in runs)
 
 
-def test_two_process_ddp_on_cpu(cache, tmp_path):
-    res = _cli("trainer=ddp", *TINY_DATA, *SHORT, "test=false", f"paths.cache_dir={cache}", f"hydra.run.dir={tmp_path}")
+@pytest.mark.parametrize("head", ["metric", "hinge"])  # hinge: DDP needs every parameter to get a gradient
+def test_two_process_ddp_on_cpu(cache, tmp_path, head):
+    res = _cli("trainer=ddp", f"head={head}", *TINY_DATA, *SHORT, "test=false", f"paths.cache_dir={cache}",
+               f"hydra.run.dir={tmp_path}")
     assert res.returncode == 0, res.stderr[-3000:]
     assert sorted(p.name for p in (tmp_path / "checkpoints").glob("*.ckpt")) == ["best.ckpt", "last.ckpt"]
     assert json.loads((tmp_path / "metrics.json").read_text())["steps"] == 4

@@ -10,6 +10,7 @@ import torch
 from torch import nn
 
 from zoo.backbones.base import Backbone
+from zoo.registry import BACKBONES
 
 
 class DenseLayer(nn.Module):
@@ -26,6 +27,7 @@ def dense_block(channels: int, layers: int, growth_rate: int, dropout: float) ->
     return nn.Sequential(*[DenseLayer(channels + i * growth_rate, growth_rate, dropout) for i in range(layers)])
 
 
+@BACKBONES.register("densenet")
 class DenseNet(Backbone):
     def __init__(self, in_channels: int = 2, stem_channels: int = 16, growth_rate: int = 4, block_layers: int = 2,
                  bottleneck_channels: int = 4, dropout: float = 0.2, patch_size: int = 64):

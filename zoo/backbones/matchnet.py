@@ -8,8 +8,10 @@ from __future__ import annotations
 from torch import nn
 
 from zoo.backbones.base import Backbone
+from zoo.registry import BACKBONES
 
 
+@BACKBONES.register("matchnet")
 class MatchNet(Backbone):
     def __init__(self, in_channels: int = 2, patch_size: int = 64):
         super().__init__(in_channels, patch_size)

@@ -11,6 +11,7 @@ import torch
 from torch import nn
 
 from zoo.backbones.base import Backbone
+from zoo.registry import BACKBONES
 
 
 class ResidualBlock(nn.Module):
@@ -25,6 +26,7 @@ class ResidualBlock(nn.Module):
         return self.body(x) + self.shortcut(x)
 
 
+@BACKBONES.register("resnet8")
 class ResNet8(Backbone):
     def __init__(self, in_channels: int = 2, out_channels: int = 64, patch_size: int = 64):
         super().__init__(in_channels, patch_size)

@@ -9,21 +9,21 @@ from omegaconf import DictConfig
 
 from datamodules.keypoints import uniform_sample
 from zoo.benchmarks.patches import _scan
-from zoo.handcrafted import DESCRIPTORS
+from zoo.api import Descriptor
 
 
 def run(cfg: DictConfig, data: DictConfig) -> tuple[dict[str, float], str]:
-    points, _, what = _scan(cfg)
+    points, intensity, what = _scan(cfg)
     keys = points[uniform_sample(points, cfg.keypoint_radius)]
     keys = keys[np.random.default_rng(0).choice(len(keys), min(cfg.keypoints, len(keys)), replace=False)]
     keys = keys.astype(np.float64)
     times = {}
     for name in cfg.methods:
-        fn = DESCRIPTORS[name][0]
-        fn(points[:3000], keys[:4], 0.5)  # JIT warm-up
+        Descriptor.handcrafted(name, radius=0.5).describe((points[:3000], intensity[:3000]), keys[:4])  # JIT warm-up
         for radius in cfg.radii:
+            d = Descriptor.handcrafted(name, radius=radius)
             start = time.perf_counter()
-            fn(points, keys, radius)
+            d.describe((points, intensity), keys)
             times[name, radius] = (time.perf_counter() - start) / len(keys)
     base = times[cfg.methods[0], cfg.radii[0]]
     metrics = {f"handcrafted/{n}/r{r}/ms_per_keypoint": 1e3 * t for (n, r), t in times.items()}

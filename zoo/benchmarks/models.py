@@ -45,8 +45,8 @@ def run(cfg: DictConfig, data: DictConfig) -> tuple[dict[str, float], str]:
     metrics, rows = {}, []
     for backbone in cfg.backbones:
         for head in cfg.heads:
-            module = DescriptorModule({"_target_": backbone}, {"_target_": head})
-            name = f"{backbone.rsplit('.', 1)[-1]}+{head.rsplit('.', 1)[-1]}"
+            module = DescriptorModule({"name": backbone}, {"name": head})
+            name = module.name
             params = sum(p.numel() for p in module.parameters())
             bb_params = sum(p.numel() for p in module.backbone.parameters())
             rate = _train_rate(module, cfg.batch_size, cfg.steps, bf16)

@@ -5,8 +5,10 @@ import numpy as np
 import open3d as o3d
 
 from zoo.handcrafted.neighbourhoods import normals, point_indices
+from zoo.registry import HANDCRAFTED
 
 
+@HANDCRAFTED.register("fpfh", size=33)
 def fpfh(points: np.ndarray, keypoints: np.ndarray, radius: float, max_nn: int = 100) -> np.ndarray:
     """(K, 33) FPFH of `keypoints` (points of the scan `points`, sensor frame) within `radius`."""
     cloud = o3d.t.geometry.PointCloud(o3d.core.Tensor(np.ascontiguousarray(points, np.float64)))

@@ -14,10 +14,12 @@ import numba
 import numpy as np
 
 from zoo.handcrafted.neighbourhoods import normals, point_indices, radius_neighbours
+from zoo.registry import HANDCRAFTED
 
 RADIAL, ELEVATION, AZIMUTH = 11, 12, 15
 
 
+@HANDCRAFTED.register("3dsc", size=1980)
 def shape_context_3d(points: np.ndarray, keypoints: np.ndarray, radius: float, min_radius_ratio: float = 0.1,
                      density_ratio: float = 0.2, seed: int = 12345) -> np.ndarray:
     """(K, 1980) 3DSC of `keypoints` within `radius` in the scan `points` (sensor frame)."""

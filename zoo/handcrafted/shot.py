@@ -16,11 +16,13 @@ import numba
 import numpy as np
 
 from zoo.handcrafted.neighbourhoods import normals, radius_neighbours
+from zoo.registry import HANDCRAFTED
 
 BINS = 11
 VOLUMES = 32
 
 
+@HANDCRAFTED.register("shot", size=352)
 def shot(points: np.ndarray, keypoints: np.ndarray, radius: float) -> np.ndarray:
     """(K, 352) SHOT of `keypoints` within `radius` in the scan `points` (sensor frame)."""
     points = np.asarray(points, np.float64)

@@ -16,7 +16,11 @@ class Head(nn.Module):
         raise NotImplementedError
 
     def score(self, a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
-        """(B,) similarity of descriptor pairs; higher = more likely a match."""
+        """(B,) similarity of descriptor pairs (row i of a with row i of b); higher = more likely a match."""
+        raise NotImplementedError
+
+    def pairwise(self, a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+        """(len(a), len(b)) scores of all pairs, equal to `score` of each pair."""
         raise NotImplementedError
 
     def loss(self, a: torch.Tensor, b: torch.Tensor, labels: torch.Tensor) -> torch.Tensor:

@@ -7,8 +7,11 @@ import torch
 from torch.nn import functional as F
 
 from zoo.heads.base import Head, mlp
+from zoo.matching import euclidean
+from zoo.registry import HEADS
 
 
+@HEADS.register("hinge")
 class HingeHead(Head):
     uses_last_conv = False
 
@@ -23,6 +26,9 @@ class HingeHead(Head):
 
     def score(self, a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
         return -torch.linalg.vector_norm(a - b, dim=1)
+
+    def pairwise(self, a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+        return euclidean(a, b)
 
     def loss(self, a: torch.Tensor, b: torch.Tensor, labels: torch.Tensor) -> torch.Tensor:
         distance = torch.linalg.vector_norm(a - b, dim=1)

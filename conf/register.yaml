@@ -1,0 +1,27 @@
+# python -m zoo.register ckpts=[PATH,...] handcrafted=[fpfh] data=... [registration.min_distance=10]
+# Whole-scan registration of test-sequence scan pairs at least min_distance apart, every method on the
+# same pairs and keypoints. Simulated sequences need enough frames: data.source.frames=40.
+defaults:
+  - _self_
+  - sensor: hdl64e
+  - data: synthetic
+  - paths: default
+  - hydra: default
+
+ckpts: []
+handcrafted: [fpfh]                # FPFH + RANSAC: the baseline
+radius: ${data.patch.cube_size}   # handcrafted neighbourhood radius
+keypoint_radius: ${data.keypoints.radius}   # uniform-sampling leaf on the whole scan (m)
+max_pairs: null                   # stop after this many pairs
+registration:
+  min_distance: 10.0   # m between the sensor positions of a pair
+  icp: true            # refine RANSAC's motion with point-to-plane ICP
+  icp_voxel: 0.3
+  icp_distance: 1.0
+  max_rte: 2.0         # success: RTE < 2 m and RRE < 5 deg
+  max_rre: 5.0
+ransac:
+  threshold: 0.6       # inlier distance (m): keypoints of scans 10 m apart are ~1 sampling leaf apart
+  iterations: 100000
+  confidence: 0.999
+  seed: 0

@@ -1,0 +1,200 @@
+"""The public `Descriptor` interface: load, describe, score and match, learned and handcrafted alike."""
+import shutil
+import warnings
+
+import numpy as np
+import open3d as o3d
+import pytest
+import torch
+
+from datamodules.errors import DataError
+from datamodules.keypoints import KeypointParams, select_keypoints
+from datamodules.patches import PatchExtractor, PatchParams, decode
+from datamodules.scans.synthetic.sequence import SyntheticSequence
+from tests.zoo.test_train import SHORT, compose_train
+from zoo import Descriptor, Features, Matches
+from zoo.learned import LearnedDescriptor
+from zoo.matching import top_k_matches
+from zoo.module import DescriptorModule
+from zoo.train import train
+
+DATA = {"name": "test", "sensor": "hdl64e", "patch": {"cube_size": 1.6, "resolution": 64, "frame": "view",
+                                                       "grid_factor": 1.0},
+        "keypoints": {"radius": 1.5, "min_points": 100}, "channels": ["depth", "intensity"], "trained_on": []}
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory):
+    """A briefly trained default model (DenseNet + metric) and its run directory."""
+    out = tmp_path_factory.mktemp("run")
+    train(compose_train(tmp_path_factory.mktemp("cache"), out, *SHORT, "test=false"))
+    return out
+
+
+@pytest.fixture(scope="module")
+def scans():
+    seq = SyntheticSequence("hdl64e", seed=7, frames=2)
+    return seq[0], seq[1]
+
+
+def untrained(backbone: str, head: str) -> LearnedDescriptor:
+    torch.manual_seed(0)
+    module = DescriptorModule({"name": backbone}, {"name": head}, data=DATA)
+    return LearnedDescriptor(module, f"{backbone}+{head}", precision="fp32")
+
+
+def test_load_describes_a_scan_reproducibly_with_the_recorded_definition(run, scans):
+    d = Descriptor.load(run)  # a run directory: its checkpoints/best.ckpt
+    assert d.name == "DenseNet+MetricHead" and d.size == 256 and d.patch == PatchParams()
+    assert d.keypoint_params == KeypointParams(radius=1.5, min_points=100)  # the TINY data config's sampling
+    a, b = d.describe(scans[0]), d.describe(scans[0])
+    assert isinstance(a, Features) and a.descriptors.shape == (len(a), 256) and len(a) > 50
+    np.testing.assert_array_equal(a.descriptors, b.descriptors)
+    assert Descriptor.load(run / "checkpoints" / "best.ckpt").identity == d.identity
+
+
+def test_sampled_keypoints_are_the_data_pipelines(run, scans):
+    d = Descriptor.load(run)
+    scan = scans[0]
+    expected = select_keypoints(scan.points, PatchExtractor(scan.points, scan.intensity, d.patch), d.keypoint_params)
+    np.testing.assert_array_equal(d.describe(scan).keypoints, scan.points[expected].astype(np.float64))
+
+
+def test_describe_equals_the_training_modules_embedding_of_the_same_patches(scans):
+    d = untrained("resnet8", "metric")
+    scan = scans[0]
+    keys = scan.points[::2000].astype(np.float64)
+    codes = PatchExtractor(scan.points, scan.intensity, d.patch).patches(keys)[0]
+    with torch.no_grad():
+        expected = d.module.embed(torch.from_numpy(decode(codes))).numpy()
+    np.testing.assert_allclose(d.describe(scan, keys).descriptors, expected, atol=1e-5)
+
+
+def test_inputs_as_arrays_and_open3d_clouds_give_the_same_descriptors(scans):
+    d = untrained("resnet8", "hinge")
+    scan = scans[0]
+    keys = scan.points[::3000]
+    ref = d.describe(scan, keys).descriptors
+    np.testing.assert_array_equal(d.describe((scan.points, scan.intensity), keys).descriptors, ref)
+    cloud = o3d.t.geometry.PointCloud(o3d.core.Tensor(scan.points))
+    cloud.point.intensity = o3d.core.Tensor(scan.intensity[:, None])
+    np.testing.assert_array_equal(d.describe(cloud, keys).descriptors, ref)
+    bare = o3d.t.geometry.PointCloud(o3d.core.Tensor(scan.points))
+    with pytest.warns(UserWarning, match="no 'intensity' attribute; using 0"):
+        assert d.describe(bare, keys).descriptors.shape == ref.shape
+
+
+def test_factorised_metric_scores_equal_the_naive_head_call():
+    d = untrained("densenet", "metric")
+    torch.manual_seed(1)
+    a, b = torch.randn(37, 256), torch.randn(23, 256)
+    with torch.no_grad():
+        fast = d.module.head.pairwise(a, b)
+        naive = d.module.head.score(a.repeat_interleave(len(b), 0), b.repeat(len(a), 1)).view(len(a), len(b))
+    torch.testing.assert_close(fast, naive, atol=1e-4, rtol=0)
+    m = d.match(Features(np.zeros((37, 3)), a.numpy(), d.identity), Features(np.zeros((23, 3)), b.numpy(), d.identity),
+                mutual=False)
+    np.testing.assert_array_equal(m.b, naive.argmax(1).numpy())
+    np.testing.assert_allclose(m.scores, naive.max(1).values.numpy(), atol=1e-4)
+
+
+@pytest.mark.parametrize("top_k", [1, 3])
+def test_streaming_top_k_equals_the_dense_computation(top_k):
+    scores = torch.randn(70, 45)
+    ia, ib, s = top_k_matches(lambda x, y: scores[x.long()][:, y.long()], torch.arange(70), torch.arange(45),
+                              top_k=top_k, mutual=True, block=16)
+    rows, cols = scores.topk(top_k, 1).indices, scores.topk(top_k, 0).indices
+    expected = {(i, int(j)) for i in range(70) for j in rows[i] if i in cols[:, j]}
+    assert set(zip(ia.tolist(), ib.tolist())) == expected
+    torch.testing.assert_close(s, scores[ia, ib])
+
+
+def test_a_set_matched_with_itself_gives_the_identity(scans):
+    scan = scans[0]
+    keys = scan.points[::1500].astype(np.float64)
+    for d in (untrained("densenet", "hinge"), Descriptor.handcrafted("shot", radius=1.6)):
+        f = d.describe(scan, keys)
+        distinct = np.unique(f.descriptors, axis=0, return_index=True)[1]  # equal descriptors tie
+        f = Features(f.keypoints[distinct], f.descriptors[distinct], f.method)
+        m = d.match(f, f)
+        assert len(f) > 30 and isinstance(m, Matches), d
+        np.testing.assert_array_equal(m.a, np.arange(len(f)))
+        np.testing.assert_array_equal(m.b, np.arange(len(f)))
+
+
+def test_score_of_aligned_rows(scans):
+    d = Descriptor.handcrafted("fpfh", radius=1.6)
+    f = d.describe(scans[0], scans[0].points[::5000])
+    s = d.score(f.descriptors, f.descriptors[::-1])
+    np.testing.assert_allclose(s, -np.linalg.norm(f.descriptors - f.descriptors[::-1], axis=1), rtol=1e-5)
+
+
+def test_bad_input_gives_one_clear_message(scans):
+    d = Descriptor.handcrafted("fpfh")
+    with pytest.raises(DataError, match="no finite point"):
+        d.describe((np.full((10, 3), np.nan), np.zeros(10)))
+    with pytest.raises(DataError, match=r"keypoints must be \(K, 3\) positions.*shape \(4, 2\)"):
+        d.describe(scans[0], np.zeros((4, 2)))
+    with pytest.raises(DataError, match=r"points must be \(N, 3\)"):
+        d.describe((np.zeros((10, 4)), np.zeros(10)))
+    other = Descriptor.handcrafted("shot").describe(scans[0], scans[0].points[:3])
+    with pytest.raises(DataError, match=r"features from 'SHOT\(radius=1.6\)', but this descriptor is 'FPFH"):
+        d.match(other, other)
+    with pytest.raises(DataError, match="handcrafted: unknown handcrafted 'sift'; choose from 3dsc, fpfh, shot"):
+        Descriptor.handcrafted("sift")
+
+
+def test_empty_keypoint_sets_give_empty_features_and_matches(scans):
+    for d in (Descriptor.handcrafted("fpfh"), untrained("densenet", "metric")):
+        empty = d.describe(scans[0], np.zeros((0, 3)))
+        assert len(empty) == 0 and empty.descriptors.shape == (0, d.size)
+        full = d.describe(scans[1], scans[1].points[:5])
+        for a, b in ((empty, full), (full, empty), (empty, empty)):
+            m = d.match(a, b)
+            assert len(m) == 0 and m.a.shape == m.b.shape == m.scores.shape == (0,)
+
+
+def _resave(run, tmp_path, edit) -> str:
+    ckpt = torch.load(run / "checkpoints" / "best.ckpt", weights_only=True)
+    edit(ckpt["hyper_parameters"])
+    path = tmp_path / "edited.ckpt"
+    torch.save(ckpt, path)
+    return str(path)
+
+
+@pytest.mark.parametrize("key,target", [("backbone", "zoo.module.np.save"), ("head", "numpy.save"),
+                                        ("backbone", "zoo.backbones.densenet.torch.save")])
+def test_crafted_targets_in_a_checkpoint_are_refused(run, tmp_path, key, target):
+    def craft(hp):
+        hp[key] = {"_target_": target, "file": str(tmp_path / "written.npy"), "arr": [1]}
+
+    with pytest.raises(DataError, match=f"refusing {key} '{target}'"):
+        Descriptor.load(_resave(run, tmp_path, craft))
+    assert not (tmp_path / "written.npy").exists()
+
+
+def test_a_checkpoint_from_before_the_registry_loads_with_a_warning(run, tmp_path, scans):
+    def old_style(hp):
+        hp["backbone"] = {"_target_": "zoo.backbones.densenet.DenseNet", **{k: v for k, v in hp["backbone"].items()
+                                                                            if k != "name"}}
+        hp["head"] = {"_target_": "zoo.heads.metric.MetricHead", "hidden": hp["head"]["hidden"]}
+        del hp["data"]
+
+    with pytest.warns(UserWarning) as caught:
+        old = Descriptor.load(_resave(run, tmp_path, old_style))
+    messages = " | ".join(str(w.message) for w in caught)
+    assert "written before checkpoints recorded their data; assuming patch {'cube_size': 1.6" in messages
+    assert "trained on patches of extraction version 1, this code cuts version 2" in messages
+    new = Descriptor.load(run)
+    keys = scans[0].points[::4000]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        np.testing.assert_array_equal(old.describe(scans[0], keys).descriptors, new.describe(scans[0], keys).descriptors)
+
+
+def test_multirun_directories_need_exactly_one_run(run, tmp_path):
+    shutil.copytree(run / "checkpoints", tmp_path / "0" / "checkpoints")
+    assert Descriptor.load(tmp_path).name == "DenseNet+MetricHead"
+    shutil.copytree(run / "checkpoints", tmp_path / "1" / "checkpoints")
+    with pytest.raises(DataError, match="2 runs below this directory"):
+        Descriptor.load(tmp_path)

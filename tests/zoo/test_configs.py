@@ -1,0 +1,52 @@
+"""The Hydra configs: defaults-list order, and every experiment's values arriving in the composed config."""
+import pytest
+from hydra import compose, initialize_config_dir
+from omegaconf import OmegaConf
+
+from tests.conftest import REPO
+
+CONF = REPO / "conf"
+EXPERIMENTS = sorted(p.stem for p in (CONF / "experiment").glob("*.yaml"))
+
+
+def _compose(name, *overrides):
+    with initialize_config_dir(str(CONF), version_base="1.3"):
+        return compose(name, overrides=["paths.cache_dir=/nonexistent", *overrides], return_hydra_config=True)
+
+
+def _leaves(node, path=()):
+    """(key path, value) of every leaf of a config node (keys may hold dots, as sweeper params do)."""
+    if OmegaConf.is_dict(node) and len(node):
+        for key in node:
+            yield from _leaves(node[key], (*path, key))
+    else:
+        yield path, OmegaConf.to_container(node) if OmegaConf.is_config(node) else node
+
+
+def _get(cfg, path):
+    for key in path:
+        cfg = cfg.get(key) if cfg is not None else None
+    return OmegaConf.to_container(cfg) if OmegaConf.is_config(cfg) else cfg
+
+
+@pytest.mark.parametrize("name", sorted(p.stem for p in CONF.glob("*.yaml")))
+def test_top_level_configs_list_self_first(name):
+    assert OmegaConf.load(CONF / f"{name}.yaml").defaults[0] == "_self_"
+
+
+@pytest.mark.parametrize("experiment", EXPERIMENTS)
+@pytest.mark.parametrize("trainer", ["cpu", "gpu"])
+def test_every_experiment_value_arrives(experiment, trainer):
+    cfg = _compose("train", f"experiment={experiment}", f"trainer={trainer}")
+    for path, value in _leaves(OmegaConf.load(CONF / "experiment" / f"{experiment}.yaml")):
+        assert _get(cfg, path) == value, path
+
+
+def test_paper_and_default_schedules():
+    paper = _compose("train", "experiment=paper")
+    assert (paper.trainer.max_epochs, paper.trainer.max_steps, paper.trainer.val_check_interval) == (5, -1, 0.25)
+    assert paper.scheduler is None and paper.optimizer.lr == 1e-4
+    default = _compose("train")
+    assert (default.trainer.max_epochs, default.trainer.max_steps, default.trainer.val_check_interval) == (1, 3000, 500)
+    assert default.scheduler._target_ == "torch.optim.lr_scheduler.OneCycleLR"
+    assert _compose("train", "experiment=ablation").hydra.sweeper.params["data.channels"].count("[") == 3

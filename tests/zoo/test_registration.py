@@ -1,0 +1,57 @@
+"""Whole-scan registration: pair selection, a known motion recovered, bad values, the entry point."""
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from datamodules.errors import DataError
+from datamodules.scans.scan import Scan
+from datamodules.scans.synthetic.sequence import SyntheticSequence
+from tests.conftest import REPO
+from zoo import Descriptor
+from zoo.alignment import RansacParams
+from zoo.registration import RegistrationParams, distant_pairs, register_pair
+
+
+def test_pairs_take_the_first_frame_far_enough_away():
+    poses = np.repeat(np.eye(4)[None], 30, 0)
+    poses[:, 0, 3] = 0.8 * np.arange(30)  # 0.8 m per frame
+    pairs = distant_pairs(poses, 10.0)
+    assert pairs[0] == (0, 13) and pairs[-1] == (16, 29) and len(pairs) == 17
+
+
+@pytest.mark.parametrize("icp", [False, True])
+def test_a_scan_moved_by_a_known_motion_is_registered(icp):
+    a = SyntheticSequence("hdl64e", seed=4, frames=1)[0]
+    motion = np.eye(4)
+    motion[:3, :3] = Rotation.from_euler("z", 20, degrees=True).as_matrix()
+    motion[:3, 3] = [3.0, -1.0, 0.2]
+    inv = np.linalg.inv(motion)  # b's points are a's seen from the moved sensor: p_a = motion @ p_b
+    b = Scan((a.points @ inv[:3, :3].T + inv[:3, 3]).astype(np.float32), a.intensity, np.eye(4), "hdl64e")
+    keys_a = a.points[::600].astype(np.float64)
+    keys_b = keys_a @ inv[:3, :3].T + inv[:3, 3]
+    r = register_pair(Descriptor.handcrafted("shot", radius=1.6), a, b, (keys_a, keys_b), motion,
+                      RansacParams(threshold=0.1), RegistrationParams(icp=icp))
+    assert r.success(RegistrationParams()) and r.rte < 0.05 and r.rre < 0.5 and r.inliers >= 3
+
+
+def test_bad_values_and_pairs_that_do_not_exist(tmp_path):
+    with pytest.raises(DataError, match="min_distance, icp_voxel and icp_distance must be > 0"):
+        RegistrationParams(min_distance=0)
+    res = subprocess.run([sys.executable, "-m", "zoo.register", "data.source.frames=5", "data.sequences.test=[3]",
+                          f"hydra.run.dir={tmp_path}"], cwd=REPO, capture_output=True, text=True, timeout=300)
+    assert res.returncode == 2 and "no two frames of the test sequences are that far apart" in res.stderr
+    assert "Traceback" not in res.stderr
+
+
+def test_the_entry_point_writes_its_outputs(tmp_path):
+    res = subprocess.run([sys.executable, "-m", "zoo.register", "data.source.frames=8", "data.sequences.test=[3]",
+                          "registration.min_distance=4", "max_pairs=1", "data.keypoints.radius=2.0",
+                          f"hydra.run.dir={tmp_path}"], cwd=REPO, capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stderr[-2000:]
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    assert metrics["register/pairs"] == 1 and 0.0 <= metrics["register/FPFH/recall"] <= 1.0
+    assert "| FPFH |" in (tmp_path / "report.md").read_text() and (tmp_path / "results.csv").is_file()

@@ -1,0 +1,83 @@
+"""The `Descriptor` API's speed: `describe` throughput on one HDL-64E scan (patches and network apart),
+and `match` of N x M keypoints — the metric head's factorised all-pairs scores against the naive head
+call on every concatenated pair (the baseline, same run, same precision), hinge and FPFH beside them."""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import torch
+from omegaconf import DictConfig
+
+from datamodules.keypoints import uniform_sample
+from zoo.api import Descriptor, Features
+from zoo.benchmarks.patches import _scan
+from zoo.checkpoints import default_data_info
+from zoo.learned import LearnedDescriptor
+from zoo.module import DescriptorModule
+
+def _learned(backbone: str, head: str) -> LearnedDescriptor:
+    """An untrained model with the default data description (speed does not depend on the weights)."""
+    torch.manual_seed(0)
+    module = DescriptorModule({"name": backbone}, {"name": head}, data=default_data_info())
+    return LearnedDescriptor(module, f"{backbone}+{head}")
+
+
+def _seconds(fn, repeats: int = 1) -> float:
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - start)
+    return float(np.median(times))
+
+
+def naive_top1(d: LearnedDescriptor, a: torch.Tensor, b: torch.Tensor, block: int = 65536) -> torch.Tensor:
+    """Best row of `b` for each row of `a` by the head's own score on all N*M concatenated pairs."""
+    ia, ib = torch.cartesian_prod(torch.arange(len(a)), torch.arange(len(b))).T
+    with torch.no_grad(), d.autocast():
+        scores = torch.cat([d.module.head.score(a[i], b[j]).float() for i, j in zip(ia.split(block), ib.split(block))])
+    return scores.view(len(a), len(b)).argmax(1)
+
+
+def run(cfg: DictConfig, data: DictConfig) -> tuple[dict[str, float], str]:
+    points, intensity, what = _scan(cfg)
+    keys = points[uniform_sample(points, cfg.keypoint_radius)].astype(np.float64)
+    keys = keys[np.random.default_rng(0).choice(len(keys), min(cfg.keypoints, len(keys)), replace=False)]
+    d = _learned(cfg.backbone, cfg.head)
+    d.describe((points, intensity), keys[:64])  # JIT and oneDNN warm-up
+    patch_s = _seconds(lambda: d.patches(points, intensity, keys), cfg.repeats)
+    codes = d.patches(points, intensity, keys)
+    net_s = _seconds(lambda: d.embed_codes(codes), cfg.repeats)
+    f = d.describe((points, intensity), keys)
+    n = cfg.match_size
+    fa = Features(f.keypoints[:n], f.descriptors[:n], d.identity)
+    fb = Features(f.keypoints[-n:], f.descriptors[-n:], d.identity)
+    d.match(Features(fa.keypoints[:8], fa.descriptors[:8], d.identity), fb)
+    fast_s = _seconds(lambda: d.match(fa, fb, mutual=False))
+    top1 = d.match(fa, fb, mutual=False).b
+    a, b = torch.from_numpy(fa.descriptors), torch.from_numpy(fb.descriptors)
+    naive_s = _seconds(lambda: naive_top1(d, a, b))
+    same = float((naive_top1(d, a, b).numpy() == top1).mean())
+    others = {}
+    for name, other in (("hinge", _learned(cfg.backbone, "hinge")), ("FPFH", Descriptor.handcrafted("fpfh"))):
+        g = other.describe((points, intensity), np.r_[fa.keypoints, fb.keypoints])
+        ga, gb = (Features(g.keypoints[s], g.descriptors[s], g.method) for s in (slice(0, n), slice(n, None)))
+        others[name] = _seconds(lambda: other.match(ga, gb))
+    k = len(keys)
+    metrics = {"api/describe/keypoints": k, "api/describe/patches_per_s": k / patch_s,
+               "api/describe/network_per_s": k / net_s, "api/describe/keypoints_per_s": k / (patch_s + net_s),
+               "api/match/factorised_s": fast_s, "api/match/naive_s": naive_s,
+               "api/match/speedup": naive_s / fast_s, "api/match/same_top1": same,
+               **{f"api/match/{name}_s": s for name, s in others.items()}}
+    report = (f"## Descriptor API ({what}, {len(points):,} points; {d.name}, precision {d.precision}, "
+              f"untrained weights)\n\n"
+              f"describe {k:,} keypoints: patches {k / patch_s:,.0f}/s ({1e3 * patch_s:.0f} ms), network "
+              f"{k / net_s:,.0f}/s ({1e3 * net_s:.0f} ms), together {k / (patch_s + net_s):,.0f} keypoints/s\n\n"
+              f"| match {n} x {n} | seconds | vs naive |\n|---|---|---|\n"
+              f"| metric head, naive all-pairs head call (baseline) | {naive_s:.3f} | 1.00x |\n"
+              f"| metric head, factorised, streaming top-1 | {fast_s:.3f} | {naive_s / fast_s:.2f}x faster |\n"
+              + "".join(f"| {name}, exact Euclidean nearest neighbours (mutual) | {s:.3f} | |\n"
+                        for name, s in others.items())
+              + f"\nfactorised and naive top-1 matches agree on {100 * same:.2f} % of the rows\n")
+    return metrics, report

@@ -1,0 +1,91 @@
+"""`LearnedDescriptor`: a trained checkpoint behind the `Descriptor` interface.
+
+`describe` cuts the checkpoint's own patches (its recorded patch definition and channels) around the
+keypoints of a scan in one batched pass and embeds them in batches, in bf16 where the CPU trainer would
+use it (`cpu_precision`), fp32 otherwise. Scores: the head's (metric: logit difference; hinge: minus the
+distance); `match` runs the head's all-pairs scores block by block.
+"""
+from __future__ import annotations
+
+import hashlib
+import warnings
+from contextlib import nullcontext
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from datamodules.extraction import EXTRACTION_VERSION
+from datamodules.keypoints import KeypointParams
+from datamodules.patches import PatchExtractor, PatchParams, decode
+from zoo.api import Descriptor
+from zoo.app import cpu_precision
+from zoo.checkpoints import load_module, resolve_checkpoint
+from zoo.matching import Pairwise
+from zoo.module import DescriptorModule
+
+
+class LearnedDescriptor(Descriptor):
+    def __init__(self, module: DescriptorModule, identity: str, device: str | None = None, batch: int = 1024,
+                 precision: str | None = None):
+        """`precision`: 'bf16' or 'fp32'; default bf16 on CPUs with bfloat16 units and on GPUs."""
+        self.device = torch.device(device or ("cuda" if torch.cuda.is_available() else "cpu"))
+        self.module = module.eval().to(self.device)
+        self.batch = batch
+        if precision is None:
+            precision = "bf16" if self.device.type == "cuda" or cpu_precision() == "bf16-mixed" else "fp32"
+        self.precision = precision
+        data = module.hparams.data
+        if data.get("extraction_version", EXTRACTION_VERSION) != EXTRACTION_VERSION:
+            warnings.warn(f"{identity}: trained on patches of extraction version {data['extraction_version']}, "
+                          f"this code cuts version {EXTRACTION_VERSION} (see datamodules/extraction.py); "
+                          "retrain it for reliable descriptors", stacklevel=3)
+        self.data = data
+        self.patch = PatchParams(**data["patch"])
+        self.sampling_patch = self.patch
+        self.keypoint_params = KeypointParams(**data["keypoints"])
+        self.channels = tuple(data["channels"])
+        self.name, self.size, self.identity = module.name, module.descriptor_size, identity
+
+    @classmethod
+    def from_checkpoint(cls, path: str | Path, device: str | None = None, **kwargs) -> LearnedDescriptor:
+        path = resolve_checkpoint(path)
+        module = load_module(path)
+        digest = hashlib.sha1(path.read_bytes()).hexdigest()[:12]
+        return cls(module, f"{module.name}@{digest}", device, **kwargs)
+
+    def autocast(self):
+        """bf16 autocast, or nothing in fp32."""
+        if self.precision == "bf16":
+            return torch.autocast(self.device.type, dtype=torch.bfloat16)
+        return nullcontext()
+
+    def embed_codes(self, codes: np.ndarray) -> np.ndarray:
+        """uint8 patches (K, 2, R, R) as the extractor writes them -> (K, size) float32 descriptors."""
+        out = np.empty((len(codes), self.size), np.float32)
+        with torch.no_grad(), self.autocast():
+            for i in range(0, len(codes), self.batch):
+                x = torch.from_numpy(decode(codes[i:i + self.batch], self.channels)).to(self.device)
+                out[i:i + len(x)] = self.module.embed(x).float().cpu().numpy()
+        return out
+
+    def patches(self, points: np.ndarray, intensity: np.ndarray, keypoints: np.ndarray) -> np.ndarray:
+        """uint8 patches (K, 2, R, R) of the keypoints, with this checkpoint's patch definition."""
+        return PatchExtractor(points, intensity, self.patch).patches(keypoints)[0]
+
+    def _describe(self, points: np.ndarray, intensity: np.ndarray, keypoints: np.ndarray) -> np.ndarray:
+        return self.embed_codes(self.patches(points, intensity, keypoints))
+
+    def _score(self, a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+        with self.autocast():
+            return self.module.head.score(a.to(self.device), b.to(self.device)).cpu()
+
+    @property
+    def pairwise(self) -> Pairwise:
+        head = self.module.head
+
+        def scores(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+            with self.autocast():
+                return head.pairwise(a.to(self.device), b.to(self.device)).float().cpu()
+
+        return scores

@@ -1,0 +1,74 @@
+"""Name -> class registries (as timm's `register_model`): checkpoints and configs name their backbone,
+head or handcrafted method, never an import path, so loading a checkpoint cannot reach other code.
+
+    @BACKBONES.register("densenet")
+    class DenseNet(Backbone): ...
+
+A registry imports its package on first use, and each package imports all its modules, so adding a
+backbone, head or handcrafted method is one file (plus one yaml in `conf/`).
+"""
+from __future__ import annotations
+
+import importlib
+import pkgutil
+from collections.abc import Callable
+from typing import Any
+
+from datamodules.errors import DataError
+
+
+class Registry:
+    """Entries of one kind (`backbone`, `head`, `handcrafted`) by name, each with optional metadata."""
+
+    def __init__(self, kind: str, package: str):
+        self.kind, self.package = kind, package
+        self._entries: dict[str, Any] = {}
+        self._info: dict[str, dict] = {}
+
+    def register(self, name: str, **info) -> Callable[[Any], Any]:
+        """Decorator adding a class or function under `name`."""
+
+        def add(entry: Any) -> Any:
+            if name in self._entries and self._entries[name] is not entry:
+                raise ValueError(f"{self.kind} {name!r} registered twice")
+            self._entries[name], self._info[name] = entry, info
+            return entry
+
+        return add
+
+    def _load(self) -> None:
+        importlib.import_module(self.package)
+
+    def names(self) -> list[str]:
+        self._load()
+        return sorted(self._entries)
+
+    def get(self, name: str, key: str | None = None) -> Any:
+        """The entry called `name`; an unknown name is a `DataError` naming `key` and the choices."""
+        self._load()
+        if name not in self._entries:
+            raise DataError(f"{key or self.kind}: unknown {self.kind} {name!r}; choose from {', '.join(self.names())}")
+        return self._entries[name]
+
+    def info(self, name: str) -> dict:
+        self.get(name)
+        return self._info[name]
+
+    def name_of(self, entry: Any) -> str | None:
+        """The registered name of `entry`, or of the entry whose import path is the string `entry`."""
+        self._load()
+        for name, known in self._entries.items():
+            if known is entry or f"{known.__module__}.{known.__qualname__}" == entry:
+                return name
+        return None
+
+
+def import_submodules(package: str, path: list[str]) -> None:
+    """Import every module of a package (its `__init__` calls this), so each registers itself."""
+    for module in pkgutil.iter_modules(path):
+        importlib.import_module(f"{package}.{module.name}")
+
+
+BACKBONES = Registry("backbone", "zoo.backbones")
+HEADS = Registry("head", "zoo.heads")
+HANDCRAFTED = Registry("handcrafted", "zoo.handcrafted")
