@@ -45,6 +45,7 @@ api:
   keypoint_radius: 0.3
   keypoints: 10000
   match_size: 1000
+  ckpt: null          # a trained checkpoint or run; null: an untrained backbone + head (speed only)
   backbone: densenet
   head: metric
   repeats: 3

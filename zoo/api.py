@@ -98,13 +98,15 @@ class Descriptor(ABC):
     keypoint_params: KeypointParams  # how `describe(scan)` samples keypoints ...
     sampling_patch: PatchParams      # ... and the cube its `min_points` are counted in
     patch: PatchParams | None = None  # the patch definition of a learned descriptor
+    match_block: int = 1024          # rows of each side per block of all-pairs scores in `match`
 
     @staticmethod
-    def load(path: str | Path, device: str | None = None) -> Descriptor:
-        """A trained descriptor from a `.ckpt`, a run directory or a multirun directory with one run."""
+    def load(path: str | Path, device: str | None = None, keypoints: dict | None = None) -> Descriptor:
+        """A trained descriptor from a `.ckpt`, a run directory or a multirun directory with one run;
+        `keypoints` overrides fields of the recorded sampling that `describe(scan)` uses ({"radius": 0.5})."""
         from zoo.learned import LearnedDescriptor
 
-        return LearnedDescriptor.from_checkpoint(path, device)
+        return LearnedDescriptor.from_checkpoint(path, device, keypoints=keypoints)
 
     @staticmethod
     def handcrafted(name: str, radius: float = 1.6, keypoints: KeypointParams | dict | None = None) -> Descriptor:
@@ -144,7 +146,7 @@ class Descriptor(ABC):
             raise DataError(f"match: top_k={top_k}; must be >= 1")
         a, b = (torch.from_numpy(np.ascontiguousarray(f.descriptors)) for f in (fa, fb))
         with torch.no_grad():
-            ia, ib, scores = top_k_matches(self.pairwise, a, b, top_k, mutual)
+            ia, ib, scores = top_k_matches(self.pairwise, a, b, top_k, mutual, self.match_block)
         return Matches(ia.numpy(), ib.numpy(), scores.float().numpy())
 
     def sample(self, points: np.ndarray, intensity: np.ndarray) -> np.ndarray:

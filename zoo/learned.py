@@ -21,14 +21,16 @@ from datamodules.patches import PatchExtractor, PatchParams, decode
 from zoo.api import Descriptor
 from zoo.app import cpu_precision
 from zoo.checkpoints import load_module, resolve_checkpoint
+from zoo.heads.metric import MetricHead
 from zoo.matching import Pairwise
 from zoo.module import DescriptorModule
 
 
 class LearnedDescriptor(Descriptor):
     def __init__(self, module: DescriptorModule, identity: str, device: str | None = None, batch: int = 1024,
-                 precision: str | None = None):
-        """`precision`: 'bf16' or 'fp32'; default bf16 on CPUs with bfloat16 units and on GPUs."""
+                 precision: str | None = None, keypoints: dict | None = None):
+        """`precision`: 'bf16' or 'fp32'; default bf16 on CPUs with bfloat16 units and on GPUs.
+        `keypoints`: fields of the recorded keypoint sampling to override."""
         self.device = torch.device(device or ("cuda" if torch.cuda.is_available() else "cpu"))
         self.module = module.eval().to(self.device)
         self.batch = batch
@@ -43,9 +45,11 @@ class LearnedDescriptor(Descriptor):
         self.data = data
         self.patch = PatchParams(**data["patch"])
         self.sampling_patch = self.patch
-        self.keypoint_params = KeypointParams(**data["keypoints"])
+        self.keypoint_params = KeypointParams(**{**data["keypoints"], **(keypoints or {})})
         self.channels = tuple(data["channels"])
         self.name, self.size, self.identity = module.name, module.descriptor_size, identity
+        if isinstance(module.head, MetricHead):
+            self.match_block = 64  # 64 x 64 pairs through the head at a time: fastest on a 2-core CPU (zoo.bench api)
 
     @classmethod
     def from_checkpoint(cls, path: str | Path, device: str | None = None, **kwargs) -> LearnedDescriptor:

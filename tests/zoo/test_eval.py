@@ -15,15 +15,23 @@ def _run(module, *args):
                           timeout=900)
 
 
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    """(cache override, run directory) of a briefly trained default model."""
+    root = tmp_path_factory.mktemp("trained")
+    cache = f"paths.cache_dir={root / 'cache'}"
+    res = _run("zoo.train", *TINY_DATA, *SHORT, cache, "test=false", f"hydra.run.dir={root / 'train'}")
+    assert res.returncode == 0, res.stderr[-2000:]
+    return cache, root / "train"
+
+
 # SHOT and 3DSC go the same way as FPFH and have their own tests (test_handcrafted.py); all three: slow.
 @pytest.mark.parametrize("handcrafted", [pytest.param(["FPFH"], id="fpfh"),
                                          pytest.param(["FPFH", "SHOT", "3DSC"], id="all", marks=pytest.mark.slow)])
-def test_eval_on_a_tiny_generated_set_writes_all_its_files(handcrafted, tmp_path):
-    cache = f"paths.cache_dir={tmp_path / 'cache'}"
-    res = _run("zoo.train", *TINY_DATA, *SHORT, cache, "test=false", f"hydra.run.dir={tmp_path / 'train'}")
-    assert res.returncode == 0, res.stderr[-2000:]
+def test_eval_on_a_tiny_generated_set_writes_all_its_files(handcrafted, trained, tmp_path):
+    cache, run = trained
     out = tmp_path / "eval"
-    res = _run("zoo.eval", *TINY_DATA, cache, f"ckpts=[{tmp_path / 'train'}]",
+    res = _run("zoo.eval", *TINY_DATA, cache, f"ckpts=[{run}]",
                f"handcrafted=[{','.join(handcrafted).lower()}]", "max_pairs=200", f"hydra.run.dir={out}")
     assert res.returncode == 0, res.stderr[-2000:]
     metrics = json.loads((out / "metrics.json").read_text())
@@ -46,15 +54,13 @@ def test_missing_or_foreign_checkpoint(tmp_path):
     assert res.returncode == 2 and "weights do not fit" in res.stderr and "Traceback" not in res.stderr
 
 
-def test_eval_refuses_other_patches_and_names_frames_the_model_trained_on(tmp_path):
-    cache = f"paths.cache_dir={tmp_path / 'cache'}"
-    res = _run("zoo.train", *TINY_DATA, *SHORT, cache, "test=false", f"hydra.run.dir={tmp_path / 'train'}")
-    assert res.returncode == 0, res.stderr[-2000:]
-    res = _run("zoo.eval", *TINY_DATA, cache, f"ckpts=[{tmp_path / 'train'}]", "data.patch.cube_size=3.2",
+def test_eval_refuses_other_patches_and_names_frames_the_model_trained_on(trained, tmp_path):
+    cache, run = trained
+    res = _run("zoo.eval", *TINY_DATA, cache, f"ckpts=[{run}]", "data.patch.cube_size=3.2",
                "handcrafted=[]", f"hydra.run.dir={tmp_path / 'a'}")
     assert res.returncode == 2 and "Traceback" not in res.stderr
     assert "data.patch.cube_size=3.2, but" in res.stderr and "was trained with cube_size=1.6" in res.stderr
-    res = _run("zoo.eval", *TINY_DATA, cache, f"ckpts=[{tmp_path / 'train'}]", "data.sequences.test=[0]",
+    res = _run("zoo.eval", *TINY_DATA, cache, f"ckpts=[{run}]", "data.sequences.test=[0]",
                "handcrafted=[]", "max_pairs=100", f"hydra.run.dir={tmp_path / 'b'}")
     assert res.returncode == 0, res.stderr[-2000:]
     assert "was trained on frames this evaluation scores: 0 span [0, 1]" in res.stderr

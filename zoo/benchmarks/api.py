@@ -44,7 +44,7 @@ def run(cfg: DictConfig, data: DictConfig) -> tuple[dict[str, float], str]:
     points, intensity, what = _scan(cfg)
     keys = points[uniform_sample(points, cfg.keypoint_radius)].astype(np.float64)
     keys = keys[np.random.default_rng(0).choice(len(keys), min(cfg.keypoints, len(keys)), replace=False)]
-    d = _learned(cfg.backbone, cfg.head)
+    d = Descriptor.load(cfg.ckpt) if cfg.ckpt else _learned(cfg.backbone, cfg.head)
     d.describe((points, intensity), keys[:64])  # JIT and oneDNN warm-up
     patch_s = _seconds(lambda: d.patches(points, intensity, keys), cfg.repeats)
     codes = d.patches(points, intensity, keys)
@@ -59,6 +59,8 @@ def run(cfg: DictConfig, data: DictConfig) -> tuple[dict[str, float], str]:
     a, b = torch.from_numpy(fa.descriptors), torch.from_numpy(fb.descriptors)
     naive_s = _seconds(lambda: naive_top1(d, a, b))
     same = float((naive_top1(d, a, b).numpy() == top1).mean())
+    exact = LearnedDescriptor(d.module, d.identity, precision="fp32")  # the same weights in fp32
+    same_fp32 = float((naive_top1(exact, a, b).numpy() == exact.match(fa, fb, mutual=False).b).mean())
     others = {}
     for name, other in (("hinge", _learned(cfg.backbone, "hinge")), ("FPFH", Descriptor.handcrafted("fpfh"))):
         g = other.describe((points, intensity), np.r_[fa.keypoints, fb.keypoints])
@@ -68,10 +70,11 @@ def run(cfg: DictConfig, data: DictConfig) -> tuple[dict[str, float], str]:
     metrics = {"api/describe/keypoints": k, "api/describe/patches_per_s": k / patch_s,
                "api/describe/network_per_s": k / net_s, "api/describe/keypoints_per_s": k / (patch_s + net_s),
                "api/match/factorised_s": fast_s, "api/match/naive_s": naive_s,
-               "api/match/speedup": naive_s / fast_s, "api/match/same_top1": same,
+               "api/match/speedup": naive_s / fast_s, "api/match/same_top1": same, "api/match/same_top1_fp32": same_fp32,
                **{f"api/match/{name}_s": s for name, s in others.items()}}
+    weights = f"checkpoint `{cfg.ckpt}`" if cfg.ckpt else "untrained weights"
     report = (f"## Descriptor API ({what}, {len(points):,} points; {d.name}, precision {d.precision}, "
-              f"untrained weights)\n\n"
+              f"{weights})\n\n"
               f"describe {k:,} keypoints: patches {k / patch_s:,.0f}/s ({1e3 * patch_s:.0f} ms), network "
               f"{k / net_s:,.0f}/s ({1e3 * net_s:.0f} ms), together {k / (patch_s + net_s):,.0f} keypoints/s\n\n"
               f"| match {n} x {n} | seconds | vs naive |\n|---|---|---|\n"
@@ -79,5 +82,6 @@ def run(cfg: DictConfig, data: DictConfig) -> tuple[dict[str, float], str]:
               f"| metric head, factorised, streaming top-1 | {fast_s:.3f} | {naive_s / fast_s:.2f}x faster |\n"
               + "".join(f"| {name}, exact Euclidean nearest neighbours (mutual) | {s:.3f} | |\n"
                         for name, s in others.items())
-              + f"\nfactorised and naive top-1 matches agree on {100 * same:.2f} % of the rows\n")
+              + f"\nfactorised and naive top-1 matches agree on {100 * same_fp32:.2f} % of the rows in fp32 and "
+              f"{100 * same:.2f} % in {d.precision} (rounding reorders near ties)\n")
     return metrics, report

@@ -37,8 +37,8 @@ class MetricHead(Head):
     def pairwise(self, a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
         first, rest = self.classifier[0], self.classifier[1:]
         w_a, w_b = first.weight[:, : self.descriptor_size], first.weight[:, self.descriptor_size:]
-        hidden = (F.linear(a, w_a, first.bias)[:, None] + F.linear(b, w_b)[None]).flatten(0, 1)
-        logits = rest(hidden)
+        hidden = (F.linear(a, w_a, first.bias)[:, None] + F.linear(b, w_b)[None]).relu_().flatten(0, 1)
+        logits = rest[1:](hidden)  # rest[0] is the ReLU, applied in place
         return (logits[:, 1] - logits[:, 0]).view(len(a), len(b))
 
     def loss(self, a: torch.Tensor, b: torch.Tensor, labels: torch.Tensor) -> torch.Tensor:
