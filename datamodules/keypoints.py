@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from datamodules.errors import DataError
-from datamodules.patches import PatchExtractor
+from datamodules.patches import PatchExtractor, PatchParams
 
 
 @dataclass(frozen=True)
@@ -40,3 +40,10 @@ def select_keypoints(points: np.ndarray, extractor: PatchExtractor, params: Keyp
     """Uniformly sampled keypoint indices whose cube (the extractor's) holds at least `min_points` points."""
     index = uniform_sample(points, params.radius)
     return index[extractor.counts(points[index]) >= params.min_points]
+
+
+def sample_keypoints(points: np.ndarray, intensity: np.ndarray, patch: PatchParams, params: KeypointParams) -> np.ndarray:
+    """(K, 3) float64 keypoint positions of a scan as the training data samples them, `min_points` counted in
+    the cube of `patch`."""
+    extractor = PatchExtractor(points, intensity, patch)
+    return points[select_keypoints(points, extractor, params)].astype(np.float64)

@@ -54,9 +54,8 @@ def transform(motion: np.ndarray, points: np.ndarray) -> np.ndarray:
 
 
 def ransac(src: np.ndarray, dst: np.ndarray, params: RansacParams) -> tuple[np.ndarray, np.ndarray]:
-    """Open3D correspondence RANSAC over rows `src[i] <-> dst[i]`: the (K,) inlier mask (within
-    `params.threshold` after RANSAC's motion) and the least-squares (4, 4) motion of the inliers (NaN on
-    failure)."""
+    """Open3D correspondence RANSAC over rows `src[i] <-> dst[i]`: the least-squares (4, 4) motion of its
+    inliers (NaN on failure) and the (K,) inlier mask (within `params.threshold` after RANSAC's motion)."""
     if len(src) < 3:
         return FAILED.copy(), np.zeros(len(src), bool)
     reg = o3d.pipelines.registration

@@ -4,7 +4,7 @@
     d = Descriptor.load("outputs/train/<run>")       # or Descriptor.handcrafted("fpfh", radius=1.6)
     fa, fb = d.describe(scan_a), d.describe(scan_b)   # Scan | open3d.t PointCloud | (points, intensity)
     m = d.match(fa, fb)                               # m.a, m.b: indices into fa, fb; m.scores
-    d.score(fa.descriptors, fb.descriptors[m.b])      # scores of aligned rows, higher = more alike
+    d.score(fa.descriptors[m.a], fb.descriptors[m.b])  # scores of aligned rows (= m.scores), higher = more alike
 
 Evaluation, alignment and benchmarks use nothing else.
 """
@@ -20,8 +20,8 @@ import open3d as o3d
 import torch
 
 from datamodules.errors import DataError
-from datamodules.keypoints import KeypointParams, select_keypoints
-from datamodules.patches import PatchExtractor, PatchParams
+from datamodules.keypoints import KeypointParams, sample_keypoints
+from datamodules.patches import PatchParams
 from datamodules.scans.scan import Scan, make_scan
 from zoo.matching import Pairwise, top_k_matches
 
@@ -62,6 +62,7 @@ def scan_arrays(scan: ScanLike) -> tuple[np.ndarray, np.ndarray]:
     elif isinstance(scan, o3d.t.geometry.PointCloud):
         if "positions" not in scan.point:
             raise DataError("describe: the point cloud has no positions")
+        scan = scan.cpu()
         points = scan.point.positions.numpy()
         if "intensity" in scan.point:
             intensity = scan.point.intensity.numpy()
@@ -111,7 +112,7 @@ class Descriptor(ABC):
     @staticmethod
     def handcrafted(name: str, radius: float = 1.6, keypoints: KeypointParams | dict | None = None) -> Descriptor:
         """FPFH, SHOT or 3DSC (`zoo.registry.HANDCRAFTED`) within `radius`; `keypoints`: the sampling that
-        `describe(scan)` uses (default: the training data's)."""
+        `describe(scan)` uses (default: `KeypointParams()`, the default data config's)."""
         from zoo.handcrafted.descriptor import HandcraftedDescriptor
 
         return HandcraftedDescriptor(name, radius, keypoints)
@@ -126,7 +127,8 @@ class Descriptor(ABC):
 
     def score(self, da: np.ndarray | torch.Tensor, db: np.ndarray | torch.Tensor, block: int = 8192) -> np.ndarray:
         """(K,) scores of row i of `da` with row i of `db` (higher = more alike)."""
-        da, db = (torch.as_tensor(np.ascontiguousarray(x, np.float32)) for x in (da, db))
+        da, db = (x.detach().cpu().float().contiguous() if isinstance(x, torch.Tensor)
+                  else torch.as_tensor(np.ascontiguousarray(x, np.float32)) for x in (da, db))
         if da.shape != db.shape or da.ndim != 2 or da.shape[1] != self.size:
             raise DataError(f"score: need two (K, {self.size}) arrays of {self.name} descriptors, "
                             f"got {tuple(da.shape)} and {tuple(db.shape)}")
@@ -152,8 +154,7 @@ class Descriptor(ABC):
     def sample(self, points: np.ndarray, intensity: np.ndarray) -> np.ndarray:
         """Keypoints sampled as the training data does: uniform sampling, then at least `min_points`
         points in the cube of `sampling_patch`."""
-        extractor = PatchExtractor(points, intensity, self.sampling_patch)
-        return points[select_keypoints(points, extractor, self.keypoint_params)].astype(np.float64)
+        return sample_keypoints(points, intensity, self.sampling_patch, self.keypoint_params)
 
     @abstractmethod
     def _describe(self, points: np.ndarray, intensity: np.ndarray, keypoints: np.ndarray) -> np.ndarray:

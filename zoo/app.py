@@ -3,17 +3,18 @@ from __future__ import annotations
 
 import functools
 import json
+import math
 import sys
 from collections.abc import Callable
 from pathlib import Path
 
-import torch
 from hydra.errors import InstantiationException
 from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf, open_dict
 
 from datamodules.datamodule import PatchPairDataModule
 from datamodules.errors import DataError
+from zoo.precision import cpu_precision
 
 
 def clean_errors(task: Callable) -> Callable:
@@ -51,19 +52,14 @@ def evaluation_data(cfg: DictConfig) -> PatchPairDataModule:
 
 
 def write_outputs(run_dir: str | Path, metrics: dict[str, float], report: str) -> None:
-    """The output contract: `metrics.json` (flat name -> number) and `report.md`; the report is printed."""
+    """The output contract: `metrics.json` (flat name -> number; null where a value could not be computed)
+    and `report.md`; the report is printed."""
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
-    (run_dir / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+    finite = {k: v if not isinstance(v, float) or math.isfinite(v) else None for k, v in metrics.items()}
+    (run_dir / "metrics.json").write_text(json.dumps(finite, indent=2, allow_nan=False) + "\n")
     (run_dir / "report.md").write_text(report)
     print(report)
-
-
-def cpu_precision() -> str:
-    """`bf16-mixed` where the CPU has native bfloat16 units (AVX512-BF16 / AMX: ~1.5x faster training
-    here), else `32-true`; the CPU trainer's default precision (`${cpu_precision:}` in configs)."""
-    fast_bf16 = torch.backends.mkldnn.is_available() and torch.cpu._is_avx512_bf16_supported()
-    return "bf16-mixed" if fast_bf16 else "32-true"
 
 
 OmegaConf.register_new_resolver("cpu_precision", cpu_precision, replace=True)

@@ -9,7 +9,6 @@ import torch
 from omegaconf import DictConfig
 
 from datamodules.configs import CONFIG_DIR
-
 from zoo.app import check_choices, clean_errors, write_outputs
 from zoo.benchmarks import api, handcrafted, icp, models, patches, simulator
 

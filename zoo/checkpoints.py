@@ -71,17 +71,21 @@ def model_config(hparams: dict, path: str | Path) -> dict:
         warnings.warn(f"{path}: written before checkpoints recorded their data; assuming patch {d['patch']}, "
                       f"keypoints {d['keypoints']}, channels {d['channels']}, extraction version 1, sensor and "
                       "training frames unknown", stacklevel=2)
+    data = config["data"]
+    if not (isinstance(data, dict) and all(isinstance(data.get(k), dict) for k in ("patch", "keypoints"))
+            and isinstance(data.get("channels"), list)):
+        raise DataError(f"{path}: its data description lacks patch, keypoints or channels; not a zoo checkpoint")
+    try:
+        PatchParams(**data["patch"]), KeypointParams(**data["keypoints"])
+    except (TypeError, DataError) as err:
+        raise DataError(f"{path}: its recorded patch or keypoint settings are invalid ({err})") from None
     return config
 
 
-def describe(hparams: dict) -> str:
-    """'DenseNet+MetricHead'-style name of the model a checkpoint's hyper-parameters hold."""
-    names = []
-    for key, registry in (("backbone", BACKBONES), ("head", HEADS)):
-        part = hparams[key]
-        entry = registry.get(part["name"]) if "name" in part else None
-        names.append(entry.__name__ if entry else str(part.get("_target_")).rsplit(".", 1)[-1])
-    return "+".join(names)
+def describe(config: dict) -> str:
+    """'DenseNet+MetricHead'-style name of the model of a `model_config`."""
+    return "+".join(registry.get(config[key]["name"], key).__name__ for key, registry in (("backbone", BACKBONES),
+                                                                                           ("head", HEADS)))
 
 
 def load_module(path: str | Path) -> DescriptorModule:
@@ -102,8 +106,12 @@ def load_module(path: str | Path) -> DescriptorModule:
 
 def check_resume(path: str | Path, module: DescriptorModule) -> None:
     """A run may resume a checkpoint only of the same model."""
-    saved = model_config(read_checkpoint(path)["hyper_parameters"], path)
+    ckpt = read_checkpoint(path)
+    saved = model_config(ckpt["hyper_parameters"], path)
     mine = module.hparams
+    if not module.head.uses_last_conv and any(k.startswith("backbone.last.") for k in ckpt["state_dict"]):
+        raise DataError(f"{path}: a hinge checkpoint from before hinge models dropped the unused last conv; it "
+                        "loads for inference (Descriptor.load, zoo.eval) but cannot be resumed: drop ckpt_path")
     for key in ("backbone", "head", "in_channels"):
         if saved.get(key) != mine.get(key):
             raise DataError(f"{path}: checkpoint of {describe(saved)} with in_channels={saved.get('in_channels')}, "

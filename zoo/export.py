@@ -9,6 +9,7 @@ input (ONNX through onnxruntime, where installed) and the largest difference is 
 """
 from __future__ import annotations
 
+import inspect
 import json
 from pathlib import Path
 
@@ -23,6 +24,7 @@ from datamodules.errors import DataError
 from datamodules.patches import EMPTY
 from zoo.app import clean_errors, write_outputs
 from zoo.checkpoints import load_module, resolve_checkpoint
+from zoo.heads.metric import MetricHead
 from zoo.module import DescriptorModule
 
 FORMATS = ("torchscript", "onnx")
@@ -56,7 +58,7 @@ def graphs(module: DescriptorModule) -> dict[str, tuple[nn.Module, tuple[torch.T
     c, d = module.hparams.in_channels, module.descriptor_size
     size = module.backbone.patch_size
     out = {"embedder": (Embedder(module).eval(), (torch.rand(4, c, size, size),))}
-    if type(module.head).__name__ == "MetricHead":
+    if isinstance(module.head, MetricHead):
         out["scorer"] = (Scorer(module).eval(), (torch.randn(4, d), torch.randn(4, d)))
     return out
 
@@ -66,7 +68,7 @@ def export_graph(graph: nn.Module, example: tuple[torch.Tensor, ...], path: Path
     if fmt == "torchscript":
         torch.jit.trace(graph, example).save(str(path))
         return
-    names = list(graph.forward.__code__.co_varnames[1:1 + len(example)])
+    names = list(inspect.signature(graph.forward).parameters)
     batch = torch.export.Dim("batch", min=1)
     torch.onnx.export(graph, example, str(path), input_names=names, output_names=["out"],
                       dynamic_shapes={n: {0: batch} for n in names}, dynamo=True, external_data=False, verbose=False)
@@ -103,10 +105,11 @@ def export(module: DescriptorModule, fmt: str, out: Path, check_batch: int = 7) 
     card = {"model": module.name, "descriptor_size": module.descriptor_size, "in_channels": module.hparams.in_channels,
             "score": "logit difference (higher = more alike)" if "scorer" in errors else "minus Euclidean distance",
             "patch": data.get("patch"), "channels": data.get("channels"), "keypoints": data.get("keypoints"),
-            "sensor": data.get("sensor"),
-            "encoding": {"empty_voxel": EMPTY, "depth": "mean offset along the view depth axis, [-cube/2, cube/2] "
-                         "-> [0, 1]", "intensity": "mean intensity in [0, 1]", "rows": "row 0 = top of the cube",
-                         "columns": "column 0 = the viewer's left"}}
+            "sensor": data.get("sensor"), "extraction_version": data.get("extraction_version"),
+            "encoding": {"empty_voxel": EMPTY, "depth": "mean offset along the patch frame's depth axis (view: the "
+                         "horizontal bearing to the keypoint; sensor: x), [-cube/2, cube/2] -> [0, 1]",
+                         "intensity": "mean intensity in [0, 1]", "rows": "row 0 = top of the cube",
+                         "columns": "column 0 = the viewer's left (right = depth x up)"}}
     (out / "descriptor.json").write_text(json.dumps(card, indent=2) + "\n")
     return errors
 

@@ -3,30 +3,35 @@
 `describe` cuts the checkpoint's own patches (its recorded patch definition and channels) around the
 keypoints of a scan in one batched pass and embeds them in batches, in bf16 where the CPU trainer would
 use it (`cpu_precision`), fp32 otherwise. Scores: the head's (metric: logit difference; hinge: minus the
-distance); `match` runs the head's all-pairs scores block by block.
+distance), in fp32 for aligned rows (`score`, what the evaluation uses: no rounding ties); `match` runs
+the head's all-pairs scores block by block in the descriptor's precision (bf16 is ~3x faster there).
 """
 from __future__ import annotations
 
 import hashlib
 import warnings
 from contextlib import nullcontext
+from dataclasses import fields
 from pathlib import Path
 
 import numpy as np
 import torch
 
+from datamodules.errors import DataError
 from datamodules.extraction import EXTRACTION_VERSION
 from datamodules.keypoints import KeypointParams
 from datamodules.patches import PatchExtractor, PatchParams, decode
 from zoo.api import Descriptor
-from zoo.app import cpu_precision
-from zoo.checkpoints import load_module, resolve_checkpoint
+from zoo.checkpoints import default_data_info, load_module, resolve_checkpoint
 from zoo.heads.metric import MetricHead
 from zoo.matching import Pairwise
 from zoo.module import DescriptorModule
+from zoo.precision import cpu_precision
 
 
 class LearnedDescriptor(Descriptor):
+    """A trained `DescriptorModule` with the patch definition and sampling its checkpoint records."""
+
     def __init__(self, module: DescriptorModule, identity: str, device: str | None = None, batch: int = 1024,
                  precision: str | None = None, keypoints: dict | None = None):
         """`precision`: 'bf16' or 'fp32'; default bf16 on CPUs with bfloat16 units and on GPUs.
@@ -36,8 +41,10 @@ class LearnedDescriptor(Descriptor):
         self.batch = batch
         if precision is None:
             precision = "bf16" if self.device.type == "cuda" or cpu_precision() == "bf16-mixed" else "fp32"
+        if precision not in ("bf16", "fp32"):
+            raise DataError(f"precision={precision!r}: use 'bf16' or 'fp32'")
         self.precision = precision
-        data = module.hparams.data
+        data = module.hparams.data or default_data_info(module.hparams.channels)
         if data.get("extraction_version", EXTRACTION_VERSION) != EXTRACTION_VERSION:
             warnings.warn(f"{identity}: trained on patches of extraction version {data['extraction_version']}, "
                           f"this code cuts version {EXTRACTION_VERSION} (see datamodules/extraction.py); "
@@ -45,6 +52,9 @@ class LearnedDescriptor(Descriptor):
         self.data = data
         self.patch = PatchParams(**data["patch"])
         self.sampling_patch = self.patch
+        unknown = set(keypoints or {}) - {f.name for f in fields(KeypointParams)}
+        if unknown:
+            raise DataError(f"keypoints: unknown {sorted(unknown)}; choose from radius, min_points")
         self.keypoint_params = KeypointParams(**{**data["keypoints"], **(keypoints or {})})
         self.channels = tuple(data["channels"])
         self.name, self.size, self.identity = module.name, module.descriptor_size, identity
@@ -81,8 +91,7 @@ class LearnedDescriptor(Descriptor):
         return self.embed_codes(self.patches(points, intensity, keypoints))
 
     def _score(self, a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
-        with self.autocast():
-            return self.module.head.score(a.to(self.device), b.to(self.device)).cpu()
+        return self.module.head.score(a.to(self.device), b.to(self.device)).cpu()
 
     @property
     def pairwise(self) -> Pairwise:

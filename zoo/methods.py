@@ -27,8 +27,7 @@ def checkpoint_files(entries: list[str]) -> list[Path]:
 
 def method_name(d: LearnedDescriptor) -> str:
     """'DenseNet+MetricHead', with the channels where not both."""
-    channels = d.channels or CHANNELS
-    return d.name + ("" if len(channels) == 2 else f" ({'+'.join(channels)} only)")
+    return d.name + ("" if len(d.channels) == len(CHANNELS) else f" ({'+'.join(d.channels)} only)")
 
 
 def descriptors(ckpts: list[str], handcrafted: list[str], radius: float) -> tuple[dict[str, Descriptor], dict[str, Path]]:
@@ -40,7 +39,7 @@ def descriptors(ckpts: list[str], handcrafted: list[str], radius: float) -> tupl
         d = LearnedDescriptor.from_checkpoint(path)
         name = method_name(d)
         if name in out:  # the same model type twice: tell the rows apart by run directory
-            name = f"{name} [{path.parent.parent.name}]"
+            name = f"{name} [{path.parent.parent}]"
         out[name], files[name] = d, path
     for method in handcrafted:
         out[method.upper()] = Descriptor.handcrafted(method, radius=radius)

@@ -2,7 +2,7 @@
 
 FPR95 is the false-positive rate FP / (FP + TN) at the first threshold (scores descending) where the
 true-positive rate reaches 0.95, as in HardNet's evaluation code. Scores are "higher = more alike":
-P(match) for the metric head, minus the Euclidean distance for embeddings and handcrafted descriptors.
+the logit difference for the metric head (ranks as P(match)), minus the Euclidean distance for embeddings and handcrafted descriptors.
 """
 from __future__ import annotations
 

@@ -9,6 +9,8 @@ Hydra instantiates them; they are never built from a checkpoint that is only loa
 """
 from __future__ import annotations
 
+import inspect
+
 import lightning as L
 import numpy as np
 import torch
@@ -30,10 +32,24 @@ OPTIM_CLASSES = {"optimizer": (torch.optim, torch.optim.Optimizer),
 
 def build(registry: Registry, config: dict, key: str, **kwargs) -> nn.Module:
     """The registry entry named by `config["name"]`, called with the config's other keys and `kwargs`."""
-    if not isinstance(config, dict) or "name" not in config:
+    if not isinstance(config, dict) or not isinstance(config.get("name"), str):
         raise DataError(f"{key}: expected a mapping with a `name` (one of {', '.join(registry.names())})")
+    cls = registry.get(config["name"], key)
     params = {k: v for k, v in config.items() if k != "name"}
-    return registry.get(config["name"], key)(**params, **kwargs)
+    try:
+        inspect.signature(cls).bind(**params, **kwargs)
+    except TypeError as err:
+        raise DataError(f"{key} {config['name']!r}: {err}; see conf/{key}/{config['name']}.yaml") from None
+    return cls(**params, **kwargs)
+
+
+def _targets(value) -> list[str]:
+    """Every `_target_` at any depth of a config."""
+    if isinstance(value, dict):
+        return [str(v) for k, v in value.items() if k == "_target_"] + [t for v in value.values() for t in _targets(v)]
+    if isinstance(value, (list, tuple)):
+        return [t for v in value for t in _targets(v)]
+    return []
 
 
 def check_optim_target(config: dict | None, key: str) -> None:
@@ -45,7 +61,7 @@ def check_optim_target(config: dict | None, key: str) -> None:
     target = str(config.get("_target_", ""))
     prefix, _, name = target.rpartition(".")
     cls = getattr(module, name, None)
-    nested = any(isinstance(v, dict) and "_target_" in v for v in config.values())
+    nested = len(_targets(config)) > 1
     if prefix != module.__name__ or not (isinstance(cls, type) and issubclass(cls, base)) or nested:
         raise DataError(f"{key}: refusing to instantiate {target!r}; name a class of {module.__name__} "
                         f"(e.g. {module.__name__}.{'Adam' if key == 'optimizer' else 'OneCycleLR'})")
@@ -115,8 +131,7 @@ class DescriptorModule(L.LightningModule):
     def validation_step(self, batch, batch_idx: int) -> None:
         loss, scores, y = self._step(batch)
         self.log("val/loss", loss, batch_size=len(y), sync_dist=True)
-        for metric in (self.val_fpr95, self.val_auc, self.val_roc):
-            metric.update(scores, y)
+        self._update((self.val_fpr95, self.val_auc, self.val_roc), scores, y)
         if self._figure_batch is None:
             self._figure_batch = (*self._flatten(batch), scores)
 
@@ -144,11 +159,19 @@ class DescriptorModule(L.LightningModule):
         return patch_pairs_figure(a[pick].cpu().numpy(), b[pick].cpu().numpy(), y[pick], scores[pick],
                                   channels=tuple(self.hparams.channels or CHANNELS)[: a.shape[1]])
 
+    @staticmethod
+    def _update(metrics: tuple, scores: torch.Tensor, y: torch.Tensor) -> None:
+        """FPR95 on the raw scores; AUROC and ROC on sigmoid(score), a probability (torchmetrics would apply a
+        sigmoid only to batches with values outside [0, 1], mixing two scales)."""
+        fpr95, auc, roc = metrics
+        fpr95.update(scores, y)
+        auc.update(scores.sigmoid(), y)
+        roc.update(scores.sigmoid(), y)
+
     def test_step(self, batch, batch_idx: int) -> None:
         loss, scores, y = self._step(batch)
         self.log("test/loss", loss, batch_size=len(y), sync_dist=True)
-        for metric in (self.test_fpr95, self.test_auc, self.test_roc):
-            metric.update(scores, y)
+        self._update((self.test_fpr95, self.test_auc, self.test_roc), scores, y)
 
     def on_test_epoch_end(self) -> None:
         self.log_dict({"test/fpr95": self.test_fpr95.compute(), "test/auc": self.test_auc.compute()}, sync_dist=True)

@@ -18,19 +18,11 @@ from tqdm import tqdm
 
 from datamodules.configs import CONFIG_DIR
 from datamodules.errors import DataError
-from datamodules.keypoints import KeypointParams, select_keypoints
-from datamodules.patches import PatchExtractor, PatchParams
-from datamodules.scans.scan import Scan
+from datamodules.keypoints import KeypointParams, sample_keypoints
 from zoo.alignment import RansacParams
 from zoo.app import clean_errors, evaluation_data, write_outputs
 from zoo.methods import descriptors
 from zoo.registration import PairResult, RegistrationParams, distant_pairs, register_pair
-
-
-def keypoints(scan: Scan, params: KeypointParams, patch: PatchParams) -> np.ndarray:
-    """The keypoints every method describes: uniform sampling, `min_points` in the patch cube."""
-    index = select_keypoints(scan.points, PatchExtractor(scan.points, scan.intensity, patch), params)
-    return scan.points[index].astype(np.float64)
 
 
 @hydra.main(config_path=str(CONFIG_DIR), config_name="register", version_base="1.3")
@@ -49,7 +41,7 @@ def main(cfg: DictConfig) -> None:
     results: dict[str, list[PairResult]] = {name: [] for name in compared}
     for seq, i, j in tqdm(pairs, desc="register", unit="pair"):
         a, b = seq[i], seq[j]
-        keys = (keypoints(a, key_params, dm.patch), keypoints(b, key_params, dm.patch))
+        keys = tuple(sample_keypoints(s.points, s.intensity, dm.patch, key_params) for s in (a, b))
         truth = np.linalg.inv(a.pose) @ b.pose  # b's sensor frame -> a's
         for name, d in compared.items():
             results[name].append(register_pair(d, a, b, keys, truth, ransac_params, params))

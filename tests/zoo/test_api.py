@@ -198,3 +198,15 @@ def test_multirun_directories_need_exactly_one_run(run, tmp_path):
     shutil.copytree(run / "checkpoints", tmp_path / "1" / "checkpoints")
     with pytest.raises(DataError, match="2 runs below this directory"):
         Descriptor.load(tmp_path)
+
+
+def test_match_scores_are_the_scores_of_the_matched_rows(run, scans):
+    d = Descriptor.load(run)
+    fa, fb = d.describe(scans[0]), d.describe(scans[1])
+    m = d.match(fa, fb, mutual=False)
+    assert len(m) == len(fa)
+    # match runs in the descriptor's precision (bf16 here where the CPU has it), score in fp32
+    np.testing.assert_allclose(m.scores, d.score(fa.descriptors[m.a], fb.descriptors[m.b]), atol=0.1 * np.abs(m.scores).max())
+    with pytest.raises(DataError, match=r"keypoints: unknown \['radiu'\]"):
+        Descriptor.load(run, keypoints={"radiu": 0.5})
+    assert len(Descriptor.load(run, keypoints={"radius": 0.75}).describe(scans[0])) > len(fa)

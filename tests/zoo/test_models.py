@@ -81,3 +81,22 @@ def test_hinge_models_have_no_unused_weights():
     module = DescriptorModule({"name": "densenet"}, {"name": "hinge"})
     module(torch.rand(2, 2, 64, 64), torch.rand(2, 2, 64, 64)).sum().backward()
     assert all(p.grad is not None for p in module.parameters())  # DDP needs every parameter used
+
+
+def test_nested_targets_are_refused_at_any_depth():
+    nested = {"_target_": "torch.optim.lr_scheduler.SequentialLR", "schedulers": [{"_target_": "os.system"}]}
+    with pytest.raises(DataError, match="scheduler: refusing to instantiate"):
+        DescriptorModule({"name": "resnet8"}, {"name": "metric"}, scheduler=nested)
+    deep = {"_target_": "torch.optim.Adam", "betas": {"x": {"_target_": "os.system"}}}
+    with pytest.raises(DataError, match="optimizer: refusing to instantiate"):
+        DescriptorModule({"name": "resnet8"}, {"name": "metric"}, optimizer=deep)
+
+
+@pytest.mark.parametrize("backbone,message", [({"name": "densenet", "bogus": 1}, "unexpected keyword argument 'bogus'"),
+                                              ({"name": "densenet", "in_channels": 2}, "multiple values"),
+                                              ({"name": ["densenet"]}, "expected a mapping with a `name`")])
+def test_bad_model_arguments_give_one_clear_line(backbone, message):
+    with pytest.raises(DataError, match=message):
+        DescriptorModule(backbone, {"name": "metric"})
+    with pytest.raises(DataError, match=r"head.hidden=\[\]: the metric head needs at least one hidden layer"):
+        DescriptorModule({"name": "resnet8"}, {"name": "metric", "hidden": []})

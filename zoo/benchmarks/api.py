@@ -4,6 +4,7 @@ call on every concatenated pair (the baseline, same run, same precision), hinge 
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 
 import numpy as np
 import torch
@@ -16,6 +17,7 @@ from zoo.checkpoints import default_data_info
 from zoo.learned import LearnedDescriptor
 from zoo.module import DescriptorModule
 
+
 def _learned(backbone: str, head: str) -> LearnedDescriptor:
     """An untrained model with the default data description (speed does not depend on the weights)."""
     torch.manual_seed(0)
@@ -23,7 +25,7 @@ def _learned(backbone: str, head: str) -> LearnedDescriptor:
     return LearnedDescriptor(module, f"{backbone}+{head}")
 
 
-def _seconds(fn, repeats: int = 1) -> float:
+def _seconds(fn: Callable[[], object], repeats: int = 1) -> float:
     times = []
     for _ in range(repeats):
         start = time.perf_counter()

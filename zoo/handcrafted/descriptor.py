@@ -14,6 +14,8 @@ from zoo.registry import HANDCRAFTED
 
 
 class HandcraftedDescriptor(Descriptor):
+    """A registered handcrafted method at a fixed neighbourhood radius."""
+
     def __init__(self, method: str, radius: float = 1.6, keypoints: KeypointParams | dict | None = None):
         """`radius`: the neighbourhood radius (the patches' cube edge, as in the paper's tables);
         `keypoints`: how `describe(scan)` samples keypoints (min_points counted in a cube of edge `radius`)."""

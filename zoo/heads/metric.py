@@ -11,6 +11,7 @@ from __future__ import annotations
 import torch
 from torch.nn import functional as F
 
+from datamodules.errors import DataError
 from zoo.heads.base import Head, mlp
 from zoo.registry import HEADS
 
@@ -21,6 +22,8 @@ class MetricHead(Head):
 
     def __init__(self, descriptor_size: int, trunk_size: int, hidden: list[int] = (1024, 512, 512, 256)):
         super().__init__()
+        if not hidden:
+            raise DataError("head.hidden=[]: the metric head needs at least one hidden layer (paper: 1024-512-512-256)")
         self.descriptor_size = descriptor_size
         self.classifier = mlp([2 * descriptor_size, *hidden, 2])
 
