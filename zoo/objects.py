@@ -20,6 +20,7 @@ import open3d as o3d
 
 from datamodules.errors import DataError
 from datamodules.scans.scan import Scan
+from datamodules.tracks import NearestIndex
 from zoo.alignment import transform
 
 SOURCES = ("auto", "ids", "clusters")
@@ -121,14 +122,6 @@ def clusters(points: np.ndarray, params: ObjectParams) -> np.ndarray:
     return labels
 
 
-def nearest(query: np.ndarray, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """For each query row, the index of its nearest row of `points` and the distance."""
-    nns = o3d.core.nns.NearestNeighborSearch(o3d.core.Tensor(np.asarray(points, np.float64)))
-    nns.knn_index()
-    index, dist2 = nns.knn_search(o3d.core.Tensor(np.asarray(query, np.float64)), 1)
-    return index.numpy()[:, 0].astype(np.int64), np.sqrt(dist2.numpy()[:, 0])
-
-
 def cluster_objects(points_a: np.ndarray, points_b: np.ndarray, motion: np.ndarray,
                     params: ObjectParams) -> list[SceneObject]:
     """DBSCAN clusters of scan a associated with those of scan b through `motion`, static ones only."""
@@ -140,10 +133,10 @@ def cluster_objects(points_a: np.ndarray, points_b: np.ndarray, motion: np.ndarr
         return []
     moved = transform(motion, points_a[ia])
     nb = len(sizes_b)
-    hit, dist = nearest(moved, points_b[ib])
+    hit, dist = NearestIndex(points_b[ib]).query(moved)
     near = dist <= params.overlap_radius
     pair, votes = _pair_counts(la[ia][near], lb[ib][hit[near]], nb)
-    hit, dist = nearest(points_b[ib], moved)
+    hit, dist = NearestIndex(moved).query(points_b[ib])
     near = dist <= params.overlap_radius
     back = dict(zip(*_pair_counts(la[ia][hit[near]], lb[ib][near], nb)))
     best = np.lexsort((-votes, pair // nb))  # per cluster of a, the cluster of b with most near neighbours
