@@ -1,4 +1,4 @@
-# python -m zoo.bench suites=[simulator,icp,patches,models,handcrafted,api]
+# python -m zoo.bench suites=[simulator,icp,patches,models,handcrafted,api,inference]
 defaults:
   - _self_
   - sensor: hdl64e
@@ -6,7 +6,7 @@ defaults:
   - paths: default
   - hydra: default
 
-suites: [simulator, icp, patches, models, handcrafted, api]
+suites: [simulator, icp, patches, models, handcrafted, api, inference]
 simulator:
   frames: 30
   seed: 0
@@ -49,3 +49,13 @@ api:
   backbone: densenet
   head: metric
   repeats: 3
+inference:
+  # The inference graph lever by lever (zoo/inference.py) on random patches, FLOPs and share of the matmul peak;
+  # with a checkpoint also FPR95 on the fixed test pairs of `data` by embedding path.
+  backbones: ${models.backbones}
+  heads: ${models.heads}
+  patches: 4096
+  batch: 64         # patches per network call (zoo.inference.CPU_BATCH)
+  compile: true     # also time torch.compile (a few seconds to compile each model)
+  repeats: 3
+  ckpt: null        # a trained checkpoint or run of `data` for the FPR95 check

@@ -102,12 +102,16 @@ class Descriptor(ABC):
     match_block: int = 1024          # rows of each side per block of all-pairs scores in `match`
 
     @staticmethod
-    def load(path: str | Path, device: str | None = None, keypoints: dict | None = None) -> Descriptor:
+    def load(path: str | Path, device: str | None = None, keypoints: dict | None = None, precision: str | None = None,
+             compile: bool = False) -> Descriptor:
         """A trained descriptor from a `.ckpt`, a run directory or a multirun directory with one run;
-        `keypoints` overrides fields of the recorded sampling that `describe(scan)` uses ({"radius": 0.5})."""
+        `keypoints` overrides fields of the recorded sampling that `describe(scan)` uses ({"radius": 0.5});
+        `precision` 'bf16' | 'fp32' (default: bf16 where the CPU has bfloat16 units); `compile`: run the
+        network through `torch.compile` (seconds once per process, then ~1.3x faster on a CPU)."""
         from zoo.learned import LearnedDescriptor
 
-        return LearnedDescriptor.from_checkpoint(path, device, keypoints=keypoints)
+        return LearnedDescriptor.from_checkpoint(path, device, keypoints=keypoints, precision=precision,
+                                                 compile=compile)
 
     @staticmethod
     def handcrafted(name: str, radius: float = 1.6, keypoints: KeypointParams | dict | None = None) -> Descriptor:

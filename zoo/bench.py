@@ -1,4 +1,4 @@
-"""`python -m zoo.bench [suites=[simulator,icp,patches,models,handcrafted,api]]`: the project's benchmarks,
+"""`python -m zoo.bench [suites=[simulator,icp,patches,models,handcrafted,api,inference]]`: the project's benchmarks,
 figures as ratios to a baseline measured in the same run; writes metrics.json and report.md."""
 from __future__ import annotations
 
@@ -10,10 +10,10 @@ from omegaconf import DictConfig
 
 from datamodules.configs import CONFIG_DIR
 from zoo.app import check_choices, clean_errors, write_outputs
-from zoo.benchmarks import api, handcrafted, icp, models, patches, simulator
+from zoo.benchmarks import api, handcrafted, icp, inference, models, patches, simulator
 
 SUITES = {"simulator": simulator.run, "icp": icp.run, "patches": patches.run, "models": models.run,
-          "handcrafted": handcrafted.run, "api": api.run}
+          "handcrafted": handcrafted.run, "api": api.run, "inference": inference.run}
 
 
 @hydra.main(config_path=str(CONFIG_DIR), config_name="bench", version_base="1.3")

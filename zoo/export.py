@@ -25,20 +25,10 @@ from datamodules.patches import EMPTY
 from zoo.app import clean_errors, write_outputs
 from zoo.checkpoints import load_module, resolve_checkpoint
 from zoo.heads.metric import MetricHead
+from zoo.inference import Embedder
 from zoo.module import DescriptorModule
 
 FORMATS = ("torchscript", "onnx")
-
-
-class Embedder(nn.Module):
-    """Decoded patches (B, C, R, R) -> descriptors (B, D)."""
-
-    def __init__(self, module: DescriptorModule):
-        super().__init__()
-        self.backbone, self.head = module.backbone, module.head
-
-    def forward(self, patches: torch.Tensor) -> torch.Tensor:
-        return self.head.embed(self.backbone.last(self.backbone.trunk(patches)))
 
 
 class Scorer(nn.Module):

@@ -1,8 +1,9 @@
 """`LearnedDescriptor`: a trained checkpoint behind the `Descriptor` interface.
 
 `describe` cuts the checkpoint's own patches (its recorded patch definition and channels) around the
-keypoints of a scan in one batched pass and embeds them in batches, in bf16 where the CPU trainer would
-use it (`cpu_precision`), fp32 otherwise. Scores: the head's (metric: logit difference; hinge: minus the
+keypoints of a scan in one batched pass and embeds them in batches through the model's inference graph
+(`zoo.inference`: BatchNorm folded, channels_last; optionally compiled), in bf16 where the CPU trainer
+would use it (`cpu_precision`), fp32 otherwise. Scores: the head's (metric: logit difference; hinge: minus the
 distance), in fp32 for aligned rows (`score`, what the evaluation uses: no rounding ties); `match` runs
 the head's all-pairs scores block by block in the descriptor's precision (bf16 is ~3x faster there).
 """
@@ -24,6 +25,7 @@ from datamodules.patches import PatchExtractor, PatchParams, decode
 from zoo.api import Descriptor
 from zoo.checkpoints import default_data_info, load_module, resolve_checkpoint
 from zoo.heads.metric import MetricHead
+from zoo.inference import CPU_BATCH, GPU_BATCH, CompiledGraph, inference_graph
 from zoo.matching import Pairwise
 from zoo.module import DescriptorModule
 from zoo.precision import cpu_precision
@@ -32,18 +34,23 @@ from zoo.precision import cpu_precision
 class LearnedDescriptor(Descriptor):
     """A trained `DescriptorModule` with the patch definition and sampling its checkpoint records."""
 
-    def __init__(self, module: DescriptorModule, identity: str, device: str | None = None, batch: int = 1024,
-                 precision: str | None = None, keypoints: dict | None = None):
+    def __init__(self, module: DescriptorModule, identity: str, device: str | None = None, batch: int | None = None,
+                 precision: str | None = None, keypoints: dict | None = None, compile: bool = False):
         """`precision`: 'bf16' or 'fp32'; default bf16 on CPUs with bfloat16 units and on GPUs.
-        `keypoints`: fields of the recorded keypoint sampling to override."""
+        `batch`: patches per network call (default 64 on a CPU, 1024 on a GPU).
+        `keypoints`: fields of the recorded keypoint sampling to override.
+        `compile`: run the inference graph through `torch.compile` (a few seconds once, then faster)."""
         self.device = torch.device(device or ("cuda" if torch.cuda.is_available() else "cpu"))
         self.module = module.eval().to(self.device)
-        self.batch = batch
         if precision is None:
             precision = "bf16" if self.device.type == "cuda" or cpu_precision() == "bf16-mixed" else "fp32"
         if precision not in ("bf16", "fp32"):
             raise DataError(f"precision={precision!r}: use 'bf16' or 'fp32'")
         self.precision = precision
+        self.batch = batch or (CPU_BATCH if self.device.type == "cpu" else GPU_BATCH)
+        self.dtype = torch.bfloat16 if precision == "bf16" else torch.float32
+        graph = inference_graph(self.module, self.dtype)
+        self.graph = CompiledGraph(graph, self.batch) if compile else graph
         data = module.hparams.data or default_data_info(module.hparams.channels)
         if data.get("extraction_version", EXTRACTION_VERSION) != EXTRACTION_VERSION:
             warnings.warn(f"{identity}: trained on patches of extraction version {data['extraction_version']}, "
@@ -77,10 +84,10 @@ class LearnedDescriptor(Descriptor):
     def embed_codes(self, codes: np.ndarray) -> np.ndarray:
         """uint8 patches (K, 2, R, R) as the extractor writes them -> (K, size) float32 descriptors."""
         out = np.empty((len(codes), self.size), np.float32)
-        with torch.no_grad(), self.autocast():
+        with torch.no_grad():
             for i in range(0, len(codes), self.batch):
-                x = torch.from_numpy(decode(codes[i:i + self.batch], self.channels)).to(self.device)
-                out[i:i + len(x)] = self.module.embed(x).float().cpu().numpy()
+                x = torch.from_numpy(decode(codes[i:i + self.batch], self.channels)).to(self.device, self.dtype)
+                out[i:i + len(x)] = self.graph(x.contiguous(memory_format=torch.channels_last)).float().cpu().numpy()
         return out
 
     def patches(self, points: np.ndarray, intensity: np.ndarray, keypoints: np.ndarray) -> np.ndarray:
