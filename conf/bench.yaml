@@ -1,4 +1,4 @@
-# python -m zoo.bench suites=[simulator,icp,patches,models,handcrafted,api,inference]
+# python -m zoo.bench suites=[simulator,icp,patches,models,handcrafted,api,inference,tables]
 defaults:
   - _self_
   - sensor: hdl64e
@@ -59,3 +59,19 @@ inference:
   compile: true     # also time torch.compile (a few seconds to compile each model)
   repeats: 3
   ckpt: null        # a trained checkpoint or run of `data` for the FPR95 check
+tables:
+  # The paper's Tables IV and V and matching times (zoo/benchmarks/tables.py), writes tables.png.
+  scan: ${patches.scan}
+  sampling: 0.4                          # Table IV keypoints, the whole-scan figure and the matching table
+  radii: [0.4, 0.8, 1.6, 3.2, 6.4]       # Table IV: neighbourhood radius = cube edge (m)
+  radius: 3.2                            # Table V
+  samplings: [3.2, 1.6, 0.8, 0.4, 0.2, 0.1, 0.05]
+  ckpts: []                              # trained checkpoints; empty: untrained backbones x heads below
+  backbones: ${models.backbones}
+  heads: ${models.heads}
+  handcrafted: [fpfh, shot, 3dsc]
+  compile: false                         # torch.compile the learned networks (zoo.inference)
+  cap_s: 120                             # cells predicted above this are extrapolated from pilots
+  pilot: 256                             # keypoints of the pilots (p and 2p)
+  match_size: 1000                       # and an N x N matching column
+  out_dir: ${paths.output_dir}

@@ -1,8 +1,9 @@
-"""`python -m zoo.bench [suites=[simulator,icp,patches,models,handcrafted,api,inference]]`: the project's benchmarks,
+"""`python -m zoo.bench [suites=[simulator,icp,patches,models,handcrafted,api,inference,tables]]`: the project's benchmarks,
 figures as ratios to a baseline measured in the same run; writes metrics.json and report.md."""
 from __future__ import annotations
 
 import platform
+from pathlib import Path
 
 import hydra
 import torch
@@ -10,18 +11,28 @@ from omegaconf import DictConfig
 
 from datamodules.configs import CONFIG_DIR
 from zoo.app import check_choices, clean_errors, write_outputs
-from zoo.benchmarks import api, handcrafted, icp, inference, models, patches, simulator
+from zoo.benchmarks import api, handcrafted, icp, inference, models, patches, simulator, tables
 
 SUITES = {"simulator": simulator.run, "icp": icp.run, "patches": patches.run, "models": models.run,
-          "handcrafted": handcrafted.run, "api": api.run, "inference": inference.run}
+          "handcrafted": handcrafted.run, "api": api.run, "inference": inference.run,
+          "tables": tables.run}
+
+
+def cpu_model() -> str:
+    """The CPU's model name (Linux), else the architecture."""
+    cpuinfo = Path("/proc/cpuinfo")
+    if cpuinfo.is_file():
+        for line in cpuinfo.read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    return platform.processor() or platform.machine()
 
 
 @hydra.main(config_path=str(CONFIG_DIR), config_name="bench", version_base="1.3")
 @clean_errors
 def main(cfg: DictConfig) -> None:
     check_choices(cfg.suites, SUITES, "suites")
-    machine = (f"{platform.processor() or platform.machine()}, {torch.get_num_threads()} threads, "
-               f"torch {torch.__version__}")
+    machine = f"{cpu_model()}, {torch.get_num_threads()} threads, torch {torch.__version__}"
     metrics, sections = {}, [f"# Benchmarks\n\nmachine: {machine}\n"]
     for name in cfg.suites:
         suite_metrics, section = SUITES[name](cfg[name], cfg.data)

@@ -1,5 +1,5 @@
-"""Figures people would rather look at than read: patch pairs (both channels), ROC curves and object
-alignments before and after."""
+"""Figures people would rather look at than read: patch pairs (both channels), ROC curves, object
+alignments before and after, and computation time."""
 from __future__ import annotations
 
 import matplotlib
@@ -76,5 +76,21 @@ def alignment_figure(a: np.ndarray, b: np.ndarray, aligned: np.ndarray | None, s
         ax.tick_params(labelsize=6)
         ax.legend(fontsize=7, loc="upper left", markerscale=4)
     fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def timing_figure(per_feature: dict[str, dict[float, float]], per_scan: dict[str, dict[int, float]]) -> plt.Figure:
+    """Computation time, one line per method: seconds per feature against the neighbourhood radius (the
+    paper's Table IV) and seconds per scan against the keypoint count (Table V), both on log axes."""
+    fig, (left, right) = plt.subplots(1, 2, figsize=(11, 4.5))
+    for name in per_feature:
+        left.plot(list(per_feature[name]), [1e3 * s for s in per_feature[name].values()], marker="o", label=name)
+        right.plot(list(per_scan[name]), list(per_scan[name].values()), marker="o", label=name)
+    left.set(xscale="log", yscale="log", xlabel="neighbourhood radius (m)", ylabel="ms per feature")
+    right.set(xscale="log", yscale="log", xlabel="keypoints per scan", ylabel="seconds per scan")
+    for ax in (left, right):
+        ax.grid(True, which="both", alpha=0.3)
+    right.legend(fontsize=7)
     fig.tight_layout()
     return fig

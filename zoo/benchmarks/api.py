@@ -21,11 +21,12 @@ from zoo.module import DescriptorModule
 T = TypeVar("T")
 
 
-def _learned(backbone: str, head: str) -> LearnedDescriptor:
-    """An untrained model with the default data description (speed does not depend on the weights)."""
+def untrained(backbone: str, head: str, **options) -> LearnedDescriptor:
+    """An untrained model with the default data description (speed does not depend on the weights);
+    `options`: of `LearnedDescriptor`."""
     torch.manual_seed(0)
     module = DescriptorModule({"name": backbone}, {"name": head}, data=default_data_info())
-    return LearnedDescriptor(module, f"{backbone}+{head}")
+    return LearnedDescriptor(module, f"{backbone}+{head}", **options)
 
 
 def _seconds(fn: Callable[[], T], repeats: int = 1) -> tuple[float, T]:
@@ -50,7 +51,7 @@ def run(cfg: DictConfig, data: DictConfig) -> tuple[dict[str, float], str]:
     points, intensity, what = _scan(cfg)
     keys = points[uniform_sample(points, cfg.keypoint_radius)].astype(np.float64)
     keys = keys[np.random.default_rng(0).choice(len(keys), min(cfg.keypoints, len(keys)), replace=False)]
-    d = Descriptor.load(cfg.ckpt) if cfg.ckpt else _learned(cfg.backbone, cfg.head)
+    d = Descriptor.load(cfg.ckpt) if cfg.ckpt else untrained(cfg.backbone, cfg.head)
     d.describe((points, intensity), keys[:64])  # JIT and oneDNN warm-up
     patch_s, codes = _seconds(lambda: d.patches(points, intensity, keys), cfg.repeats)
     net_s, descriptors = _seconds(lambda: d.embed_codes(codes), cfg.repeats)  # = describe(scan, keys), timed apart
@@ -65,7 +66,7 @@ def run(cfg: DictConfig, data: DictConfig) -> tuple[dict[str, float], str]:
     exact = LearnedDescriptor(d.module, d.identity, precision="fp32")  # the same weights in fp32
     same_fp32 = float((naive_top1(exact, a, b).numpy() == exact.match(fa, fb, mutual=False).b).mean())
     others = {}
-    for name, other in (("hinge", _learned(cfg.backbone, "hinge")), ("FPFH", Descriptor.handcrafted("fpfh"))):
+    for name, other in (("hinge", untrained(cfg.backbone, "hinge")), ("FPFH", Descriptor.handcrafted("fpfh"))):
         g = other.describe((points, intensity), np.r_[fa.keypoints, fb.keypoints])
         ga, gb = (Features(g.keypoints[s], g.descriptors[s], g.method) for s in (slice(0, n), slice(n, None)))
         others[name] = _seconds(lambda: other.match(ga, gb))[0]

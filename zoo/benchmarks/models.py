@@ -1,5 +1,6 @@
 """Model sizes and speed: parameters, training pairs/s and descriptor patches/s per backbone x head,
-relative to the paper's DenseNet + metric measured in the same run."""
+relative to the paper's DenseNet + metric measured in the same run; descriptors/s both of the eager
+module and of the inference graph `LearnedDescriptor` runs (`zoo.inference`), as a ratio."""
 from __future__ import annotations
 
 import time
@@ -7,6 +8,8 @@ import time
 import torch
 from omegaconf import DictConfig
 
+from zoo.benchmarks.inference import embed_all, patches_per_s
+from zoo.learned import LearnedDescriptor
 from zoo.module import DescriptorModule
 
 
@@ -40,6 +43,13 @@ def _embed_rate(module: DescriptorModule, batch: int, bf16: bool) -> float:
         return batch / (time.perf_counter() - start)
 
 
+def _graph_rate(module: DescriptorModule, batch: int) -> float:
+    """Descriptors/s of the inference graph in the descriptor's default precision and batch size."""
+    d = LearnedDescriptor(module, module.name)
+    x = torch.rand(batch, module.hparams.in_channels, 64, 64)
+    return patches_per_s(lambda: embed_all(d.graph, x, d.batch, d.dtype), batch, repeats=1)
+
+
 def run(cfg: DictConfig, data: DictConfig) -> tuple[dict[str, float], str]:
     bf16 = bool(cfg.bf16) and torch.cpu._is_avx512_bf16_supported()
     metrics, rows = {}, []
@@ -51,15 +61,18 @@ def run(cfg: DictConfig, data: DictConfig) -> tuple[dict[str, float], str]:
             bb_params = sum(p.numel() for p in module.backbone.parameters())
             rate = _train_rate(module, cfg.batch_size, cfg.steps, bf16)
             embed = _embed_rate(module, cfg.embed_batch, bf16)
+            graph = _graph_rate(module, cfg.embed_batch)
             metrics |= {f"models/{name}/params": params, f"models/{name}/backbone_params": bb_params,
                         f"models/{name}/train_pairs_per_s": rate, f"models/{name}/embed_patches_per_s": embed,
+                        f"models/{name}/graph_patches_per_s": graph,
                         f"models/{name}/descriptor_size": module.descriptor_size}
-            rows.append((name, bb_params, params, module.descriptor_size, rate, embed))
+            rows.append((name, bb_params, params, module.descriptor_size, rate, embed, graph))
     base = rows[0]
     lines = ["| model | backbone params | total params | descriptor | train pairs/s | vs first | "
-             "descriptors/s | vs first |", "|---|---|---|---|---|---|---|---|"]
-    lines += [f"| {n} | {bp:,} | {p:,} | {d} | {r:.0f} | {r / base[4]:.2f}x | {e:.0f} | {e / base[5]:.2f}x |"
-              for n, bp, p, d, r, e in rows]
+             "descriptors/s, eager | vs first | descriptors/s, inference graph | vs eager |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    lines += [f"| {n} | {bp:,} | {p:,} | {d} | {r:.0f} | {r / base[4]:.2f}x | {e:.0f} | {e / base[5]:.2f}x | "
+              f"{g:.0f} | {g / e:.2f}x |" for n, bp, p, d, r, e, g in rows]
     precision = "bf16 autocast" if bf16 else "float32"
     return metrics, (f"## Models (CPU, {precision}, training batch {cfg.batch_size} items = "
                      f"{2 * cfg.batch_size} pairs)\n\n" + "\n".join(lines) + "\n")

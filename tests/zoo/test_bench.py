@@ -1,0 +1,47 @@
+import json
+import subprocess
+import sys
+
+from tests.conftest import REPO
+
+
+def bench(tmp_path, *overrides):
+    return subprocess.run([sys.executable, "-m", "zoo.bench", *overrides, f"hydra.run.dir={tmp_path}"], cwd=REPO,
+                          capture_output=True, text=True, timeout=600)
+
+
+def test_tables_suite_writes_the_papers_tables_and_marks_extrapolated_cells(tmp_path):
+    res = bench(tmp_path, "suites=[tables]", "tables.radii=[0.4,0.8]", "tables.radius=0.8", "tables.samplings=[3.2,1.6]",
+                "tables.sampling=1.6", "tables.backbones=[densenet]", "tables.heads=[metric,hinge]",
+                "tables.handcrafted=[fpfh]", "tables.match_size=50", "tables.pilot=16", "tables.cap_s=0.2")
+    assert res.returncode == 0, res.stderr[-3000:]
+    report = (tmp_path / "report.md").read_text()
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    assert "Table IV" in report and "Table V" in report and "Matching" in report
+    assert (tmp_path / "tables.png").stat().st_size > 10_000
+    for name in ("DenseNet+MetricHead", "DenseNet+HingeHead", "FPFH"):
+        assert metrics[f"tables/iv/{name}/r0.8/ms_per_feature"] > 0
+        assert metrics[f"tables/v/{name}/s1.6/seconds"] > 0
+        assert metrics[f"tables/match/{name}/square_s"] > 0
+    assert metrics["tables/v/keypoints/s1.6"] > metrics["tables/v/keypoints/s3.2"] > 0
+    assert metrics["tables/whole_scan/DenseNet+MetricHead_s"] > metrics["tables/v/DenseNet+MetricHead/s1.6/seconds"]
+    # the metric head's all-pairs matching of a scan's keypoints is far past a 0.2 s cap: extrapolated
+    matching = [line for line in report.splitlines() if line.startswith("| DenseNet+MetricHead |")][-1]
+    assert matching.split("|")[2].strip().endswith("*")
+
+
+def test_inference_suite_reports_each_lever(tmp_path):
+    res = bench(tmp_path, "suites=[inference]", "inference.backbones=[resnet8]", "inference.heads=[hinge]",
+                "inference.patches=128", "inference.compile=false", "inference.repeats=1")
+    assert res.returncode == 0, res.stderr[-3000:]
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    assert metrics["inference/ResNet8+HingeHead/flops_per_patch"] > 1e6
+    assert 0 < metrics["inference/ResNet8+HingeHead/share_of_peak"] < 1
+    assert "+ BatchNorm folded" in (tmp_path / "report.md").read_text()
+
+
+def test_an_unknown_suite_is_one_clear_line(tmp_path):
+    res = bench(tmp_path, "suites=[tables,speed]")
+    assert res.returncode != 0
+    assert "suites: unknown ['speed']; choose from" in res.stderr
+    assert "Traceback" not in res.stderr

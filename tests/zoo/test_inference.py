@@ -1,0 +1,69 @@
+import numpy as np
+import pytest
+import torch
+from torch import nn
+
+from datamodules.patches import decode
+from zoo.checkpoints import default_data_info
+from zoo.inference import CompiledGraph, inference_graph
+from zoo.learned import LearnedDescriptor
+from zoo.module import DescriptorModule
+
+MODELS = [(b, h) for b in ("densenet", "matchnet", "resnet8") for h in ("metric", "hinge")]
+
+
+def trained_like(backbone: str, head: str) -> DescriptorModule:
+    """A model whose BatchNorms hold non-trivial statistics and affine weights, as after training."""
+    torch.manual_seed(0)
+    module = DescriptorModule({"name": backbone}, {"name": head}, data=default_data_info())
+    for bn in (m for m in module.modules() if isinstance(m, nn.BatchNorm2d)):
+        bn.running_mean.uniform_(-0.5, 0.5)
+        bn.running_var.uniform_(0.5, 2.0)
+        nn.init.uniform_(bn.weight, 0.5, 1.5)
+        nn.init.uniform_(bn.bias, -0.2, 0.2)
+    return module.eval()
+
+
+def patches(n: int = 16) -> torch.Tensor:
+    x = torch.rand(n, 2, 64, 64)
+    x[x < 0.7] = -1.0  # mostly empty voxels, like real patches
+    return x
+
+
+@pytest.mark.parametrize("backbone,head", MODELS)
+def test_the_inference_graph_gives_the_training_modules_descriptors(backbone, head):
+    module = trained_like(backbone, head)
+    x = patches()
+    with torch.no_grad():
+        reference = module.embed(x)
+        fp32 = inference_graph(module)(x.contiguous(memory_format=torch.channels_last))
+        bf16 = inference_graph(module, torch.bfloat16)(x.to(torch.bfloat16)).float()
+    norms = [sum(isinstance(m, nn.BatchNorm2d) for m in net.modules()) for net in (module, inference_graph(module))]
+    if backbone == "densenet":  # its stem's BatchNorms follow convolutions: folded
+        assert norms[1] == norms[0] - 2
+    torch.testing.assert_close(fp32, reference, atol=1e-4, rtol=1e-4)
+    scale = reference.abs().max().item()
+    assert (bf16 - reference).abs().max().item() < 0.05 * scale  # bf16: 8 bits of mantissa
+
+
+def test_descriptors_of_a_learned_descriptor_follow_its_precision():
+    module = trained_like("densenet", "metric")
+    codes = np.random.default_rng(0).integers(0, 256, (70, 2, 64, 64), dtype=np.uint8)  # > one batch of 64
+    fp32 = LearnedDescriptor(module, "m", precision="fp32").embed_codes(codes)
+    bf16 = LearnedDescriptor(module, "m", precision="bf16").embed_codes(codes)
+    with torch.no_grad():
+        reference = module.embed(torch.from_numpy(decode(codes))).numpy()
+    np.testing.assert_allclose(fp32, reference, atol=1e-4, rtol=1e-4)
+    assert np.abs(bf16 - reference).max() < 0.05 * np.abs(reference).max()
+    assert np.abs(bf16 - reference).max() > 0  # really in bf16
+
+
+def test_the_compiled_graph_pads_short_batches_and_matches():
+    module = trained_like("densenet", "metric")
+    graph = inference_graph(module)
+    compiled = CompiledGraph(graph, batch=8)
+    x = patches(5).contiguous(memory_format=torch.channels_last)
+    with torch.no_grad():
+        torch.testing.assert_close(compiled(x), graph(x), atol=1e-4, rtol=1e-4)
+        assert compiled(patches(8)).shape == (8, 256)
+    assert compiled.compiled is not graph  # compiled, not the fallback
