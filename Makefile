@@ -35,7 +35,7 @@ $(STAMP): pyproject.toml | libusb
 	test -d $(VENV) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
 	$(PY) -m pip install -q $(TORCH)
-	$(PY) -m pip install -q -e '.[dev,export]'
+	$(PY) -m pip install -q -e '.[dev,export,cluster]'
 	touch $(STAMP)
 
 clean-venv:

@@ -1,4 +1,4 @@
-# python -m zoo.bench suites=[simulator,icp,patches,models,handcrafted,api,inference,tables]
+# python -m zoo.bench suites=[simulator,icp,patches,models,handcrafted,api,inference,tables,cache]
 defaults:
   - _self_
   - sensor: hdl64e
@@ -6,7 +6,7 @@ defaults:
   - paths: default
   - hydra: default
 
-suites: [simulator, icp, patches, models, handcrafted, api, inference]
+suites: [simulator, icp, patches, models, handcrafted, api, inference, tables, cache]
 simulator:
   frames: 30
   seed: 0
@@ -75,3 +75,7 @@ tables:
   pilot: 256                             # keypoints of the pilots (p and 2p)
   match_size: 1000                       # and an N x N matching column
   out_dir: ${paths.output_dir}
+cache:
+  # Bytes per patch dense vs sparse on `data`'s training split, the full-KITTI cache size, loader vs training rate.
+  batches: 200      # DataLoader batches timed per storage
+  train_steps: 10   # training steps timed (DenseNet + metric)

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import functools
 import json
+import os
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import asdict, is_dataclass
@@ -21,17 +22,17 @@ from pathlib import Path
 import lightning as L
 import numpy as np
 from torch.utils.data import DataLoader
-from tqdm import tqdm
 
 from datamodules.cache import DEFAULT_CACHE, clear_temporaries, config_hash, load_arrays, save_arrays, write_json
 from datamodules.datasets import FixedPairs, PatchStore, TrainPairs
 from datamodules.errors import DataError
-from datamodules.extraction import EXTRACTION_VERSION, extract_sequence
+from datamodules.extraction import EXTRACTION_VERSION
 from datamodules.keypoints import KeypointParams
 from datamodules.pairs import PairParams, evaluation_pairs, negative_pairs, positive_pairs
 from datamodules.patches import CHANNELS, PatchParams
+from datamodules.parallel import PartJob, build_sequence, run_jobs
 from datamodules.scans.sequence import ScanSequence
-from datamodules.scans.span import FrameSpan
+from datamodules.storage import check_storage
 from datamodules.tracks import TrackParams
 
 SPLITS = ("train", "val", "test")
@@ -45,8 +46,10 @@ class PatchPairDataModule(L.LightningDataModule):
                  patch: dict | None = None, pairs: dict | None = None,
                  channels: tuple[str, ...] | list[str] = CHANNELS, cache_dir: str | Path | None = None,
                  batch_size: int = 32, eval_batch_size: int = 256, num_workers: int = 2, name: str = "data",
-                 **info):
-        """`info`: descriptive keys of the data config (root, poses, layout), kept for reports."""
+                 extract_workers: int | None = None, storage: str = "sparse", **info):
+        """`extract_workers`: processes extracting sequences at once (None: the cores, shared by the DDP
+        processes of a node); `storage`: how the cache stores patches (`datamodules.storage`);
+        `info`: descriptive keys of the data config (root, poses, layout), kept for reports."""
         super().__init__()
         self.source, self.sequence_arg, self.name, self.info = source, sequence_arg, name, info
         self.sequences = {split: list(sequences.get(split) or []) for split in SPLITS}
@@ -58,6 +61,10 @@ class PatchPairDataModule(L.LightningDataModule):
         if not self.channels or any(c not in CHANNELS for c in self.channels):
             raise DataError(f"data.channels={list(self.channels)}: choose one or both of {list(CHANNELS)}")
         self.batch_size, self.eval_batch_size, self.num_workers = batch_size, eval_batch_size, num_workers
+        if extract_workers is not None and extract_workers < 1:
+            raise DataError(f"data.extract_workers={extract_workers}: must be >= 1 (or null for the number of cores)")
+        check_storage(storage)
+        self.extract_workers, self.storage = extract_workers, storage
         self.cache_root = Path(cache_dir or DEFAULT_CACHE) / "patches"
         self.stats: dict = {}
 
@@ -67,14 +74,7 @@ class PatchPairDataModule(L.LightningDataModule):
 
     def build(self, split: str) -> list[ScanSequence]:
         """The scan sequences of `split`."""
-        out = []
-        for entry in self.sequences[split]:
-            if isinstance(entry, Mapping):
-                seq = self.source(**{self.sequence_arg: entry["id"]})
-                out.append(FrameSpan(seq, *entry["span"]) if entry.get("span") else seq)
-            else:
-                out.append(self.source(**{self.sequence_arg: entry}))
-        return out
+        return [build_sequence(self.source, self.sequence_arg, entry) for entry in self.sequences[split]]
 
     def _description(self) -> dict:
         source = self.source
@@ -84,7 +84,7 @@ class PatchPairDataModule(L.LightningDataModule):
                 "source_kwargs": {k: v for k, v in kwargs.items() if k != "cache_dir"},
                 "sequence_arg": self.sequence_arg, "sequences": self.sequences,
                 "keypoints": asdict(self.keypoints), "tracks": asdict(self.tracks),
-                "patch": asdict(self.patch), "pairs": asdict(self.pairs)}
+                "patch": asdict(self.patch), "pairs": asdict(self.pairs), "storage": self.storage}
 
     @property
     def cache_dir(self) -> Path:
@@ -113,32 +113,81 @@ class PatchPairDataModule(L.LightningDataModule):
 
     # ---- extraction -------------------------------------------------------------------------
     def prepare_data(self) -> None:
-        """Extract every split into the cache, unless a valid cache exists; resumes finished parts."""
-        root = self.cache_dir
-        meta = self._valid_meta(root)
-        if meta is not None:
-            self.stats = meta["stats"]
+        """Extract every split into the cache, unless a valid cache exists; resumes finished parts.
+        Under multi-process DDP, `setup` extracts instead, each rank its share."""
+        if self._distributed():
             return
+        if self._load_meta():
+            return
+        self._begin()
+        start = time.perf_counter()
+        run_jobs(self._jobs(), self._workers())
+        self._finish(time.perf_counter() - start)
+
+    def _distributed(self) -> bool:
+        trainer = getattr(self, "trainer", None)
+        return trainer is not None and trainer.world_size > 1
+
+    def _workers(self) -> int:
+        if self.extract_workers is not None:
+            return self.extract_workers
+        local = self.trainer.num_devices if self._distributed() else 1
+        return max(1, (os.cpu_count() or 1) // local)
+
+    def _jobs(self, rank: int = 0, world: int = 1) -> list[PartJob]:
+        """The missing parts among every `world`-th part from `rank` (all parts: the same shares on every
+        rank, whatever others have finished)."""
+        parts = [(split, i, entry) for split in SPLITS for i, entry in enumerate(self.sequences[split])]
+        jobs = [PartJob(self.source, self.sequence_arg, entry, self.cache_dir / split / f"{i:03d}", self.keypoints,
+                        self.tracks, self.patch, self.storage) for split, i, entry in parts[rank::world]]
+        return [job for job in jobs if load_arrays(job.directory) is None]
+
+    def _begin(self) -> None:
+        root = self.cache_dir
         root.mkdir(parents=True, exist_ok=True)
         clear_temporaries(root)
-        start, stats = time.perf_counter(), {}
-        for split in SPLITS:
-            stats[split] = self._prepare_split(root, split)
-        stats["extraction_seconds"] = time.perf_counter() - start
+
+    def _extract_distributed(self) -> None:
+        """Each DDP rank extracts its share of the parts into the shared cache; rank 0 then writes the
+        pairs and `meta.json`, once, after a barrier."""
+        trainer = self.trainer
+        strategy, rank, world = trainer.strategy, trainer.global_rank, trainer.world_size
+        if rank == 0:
+            self._begin()
+        strategy.barrier()
+        start = time.perf_counter()
+        jobs = self._jobs(rank, world)
+        names = ", ".join(str(job.directory.relative_to(self.cache_dir)) for job in jobs) or "none missing"
+        print(f"rank {rank} of {world}: extracting {len(jobs)} parts of {self.cache_dir.name}: {names}", flush=True)
+        run_jobs(jobs, self._workers())
+        strategy.barrier()
+        if rank == 0:
+            self._finish(time.perf_counter() - start)
+        strategy.barrier()
+        if not self._load_meta():
+            raise DataError(f"{self.cache_dir}: meta.json missing after extraction; is the cache directory shared by "
+                            "every node (data.cache_dir)?")
+
+    def _load_meta(self) -> bool:
+        meta = self._valid_meta(self.cache_dir)
+        if meta is not None:
+            self.stats = meta["stats"]
+        return meta is not None
+
+    def _finish(self, seconds: float) -> None:
+        """Pairs of every split from the finished parts, then `meta.json` (last: it marks a complete cache)."""
+        root = self.cache_dir
+        stats = {split: self._prepare_split(root, split) for split in SPLITS}
+        stats["extraction_seconds"] = seconds
         write_json(root / "meta.json", {"description": self._description(), "stats": stats})
         self.stats = stats
 
     def _prepare_split(self, root: Path, split: str) -> dict:
         parts, stats = [], {"sequences": 0, "keypoints": 0, "tracks": 0, "patches": 0}
-        for i, seq in enumerate(self.build(split)):
-            directory = root / split / f"{i:03d}"
-            loaded = load_arrays(directory)
+        for i in range(len(self.sequences[split])):
+            loaded = load_arrays(root / split / f"{i:03d}")
             if loaded is None:
-                bar = functools.partial(tqdm, desc=f"extract {split} {seq.name}", unit="window", leave=False)
-                ex = extract_sequence(seq, self.keypoints, self.tracks, self.patch, progress=bar)
-                save_arrays(directory, {"patches": ex.patches, "track": ex.track, "frame": ex.frame,
-                                        "world": ex.world}, {"name": seq.name, **ex.stats})
-                loaded = load_arrays(directory)
+                raise DataError(f"{root / split / f'{i:03d}'}: part missing after extraction; run again to extract it")
             arrays, info = loaded
             parts.append(arrays)
             stats["sequences"] += 1
@@ -189,7 +238,7 @@ class PatchPairDataModule(L.LightningDataModule):
         n = self.stats.get(split, {}).get("sequences", 0)
         dirs = [self.cache_dir / split / f"{i:03d}" for i in range(n)]
         sizes = [load_arrays(d)[1]["shapes"]["track"][0] for d in dirs]
-        return PatchStore([d / "patches.npy" for d in dirs], sizes, tuple(channels or self.channels))
+        return PatchStore(dirs, sizes, tuple(channels or self.channels), self.patch.resolution)
 
     def pair_arrays(self, split: str) -> dict[str, np.ndarray]:
         loaded = load_arrays(self.cache_dir / split / "pairs")
@@ -198,7 +247,9 @@ class PatchPairDataModule(L.LightningDataModule):
         return loaded[0]
 
     def setup(self, stage: str | None = None) -> None:
-        if not self.stats:
+        if not self.stats and self._distributed():
+            self._extract_distributed()
+        elif not self.stats:
             self.prepare_data()
         self.datasets = {}
         for split in SPLITS:

@@ -9,18 +9,20 @@ import torch
 from torch.utils.data import Dataset
 
 from datamodules.patches import decode
+from datamodules.storage import PartPatches
 
 
 class PatchStore:
-    """The patches of one split, spread over per-sequence memory-mapped files, by global index.
+    """The patches of one split, spread over per-sequence memory-mapped parts (dense or sparse, see
+    `datamodules.storage`), by global index.
 
-    Files are opened lazily in each process, so DataLoader workers map them instead of copying them.
+    Parts are opened lazily in each process, so DataLoader workers map them instead of copying them.
     """
 
-    def __init__(self, files: list[Path], sizes: list[int], channels: tuple[str, ...]):
-        self.files, self.channels = files, channels
+    def __init__(self, parts: list[Path], sizes: list[int], channels: tuple[str, ...], resolution: int):
+        self.parts, self.channels, self.resolution = parts, channels, resolution
         self.offsets = np.r_[0, np.cumsum(sizes)].astype(np.int64)
-        self._maps: list[np.ndarray] | None = None
+        self._maps: list[PartPatches] | None = None
         self._pid: int | None = None
 
     def __len__(self) -> int:
@@ -29,14 +31,15 @@ class PatchStore:
     def codes(self, index: np.ndarray) -> np.ndarray:
         """uint8 patches (len(index), 2, R, R) of the given global indices."""
         if self._pid != os.getpid():
-            self._maps = [np.load(f, mmap_mode="r", allow_pickle=False) for f in self.files]
+            self._maps = [PartPatches(d, self.resolution) for d in self.parts]
             self._pid = os.getpid()
         index = np.asarray(index, np.int64)
         part = np.searchsorted(self.offsets, index, side="right") - 1
-        out = np.empty((len(index), *self._maps[0].shape[1:]), np.uint8)
+        r = self.resolution
+        out = np.empty((len(index), 2, r, r), np.uint8)
         for p in np.unique(part):
             sel = part == p
-            out[sel] = self._maps[p][index[sel] - self.offsets[p]]
+            out[sel] = self._maps[p].rows(index[sel] - self.offsets[p])
         return out
 
     def __getitem__(self, index: np.ndarray) -> torch.Tensor:

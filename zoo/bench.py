@@ -1,5 +1,5 @@
-"""`python -m zoo.bench [suites=[simulator,icp,patches,models,handcrafted,api,inference,tables]]`: the project's benchmarks,
-figures as ratios to a baseline measured in the same run; writes metrics.json and report.md."""
+"""`python -m zoo.bench [suites=[simulator,icp,patches,models,handcrafted,api,inference,tables,cache]]`: the
+project's benchmarks, figures as ratios to a baseline measured in the same run; writes metrics.json and report.md."""
 from __future__ import annotations
 
 import platform
@@ -11,11 +11,11 @@ from omegaconf import DictConfig
 
 from datamodules.configs import CONFIG_DIR
 from zoo.app import check_choices, clean_errors, write_outputs
-from zoo.benchmarks import api, handcrafted, icp, inference, models, patches, simulator, tables
+from zoo.benchmarks import api, cache, handcrafted, icp, inference, models, patches, simulator, tables
 
 SUITES = {"simulator": simulator.run, "icp": icp.run, "patches": patches.run, "models": models.run,
           "handcrafted": handcrafted.run, "api": api.run, "inference": inference.run,
-          "tables": tables.run}
+          "tables": tables.run, "cache": cache.run}
 
 
 def cpu_model() -> str:

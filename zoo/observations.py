@@ -24,7 +24,7 @@ def describe_observations(descriptors: dict[str, Descriptor], dm: PatchPairDataM
     sequences = dm.build(split)
     for p in np.unique(part):
         sel = np.flatnonzero(part == p)
-        arrays, _ = load_arrays(store.files[p].parent)  # the validated part the patches come from
+        arrays, _ = load_arrays(store.parts[p])  # the validated part the patches come from
         rows = observations[sel] - store.offsets[p]
         frames, world = arrays["frame"][rows], arrays["world"][rows].astype(np.float64)
         for f in tqdm(np.unique(frames), desc=f"describe {sequences[p].name}", unit="frame", leave=False):

@@ -1,6 +1,7 @@
 _target_: lightning.pytorch.Trainer
 accelerator: cpu
 devices: 1
+num_nodes: 1
 precision: ${cpu_precision:}   # bf16-mixed on CPUs with bfloat16 units, else 32-true
 max_epochs: 1
 max_steps: 3000   # the quick default: ~9 minutes on a 2-core CPU (3000 steps of 32 items = 64 pairs each)

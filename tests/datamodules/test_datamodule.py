@@ -18,7 +18,7 @@ TINY = {"keypoints": {"radius": 1.5}, "pairs": {"test_pairs": 400, "val_pairs": 
 def tiny(cache_dir, **kwargs) -> PatchPairDataModule:
     args = {"source": functools.partial(SyntheticSequence, frames=5), "sequence_arg": "seed",
             "sequences": {"train": [0], "val": [1], "test": [2]}, "cache_dir": cache_dir, "num_workers": 0,
-            "batch_size": 8, "eval_batch_size": 16, **TINY, **kwargs}
+            "batch_size": 8, "eval_batch_size": 16, "extract_workers": 1, **TINY, **kwargs}
     return PatchPairDataModule(**args)
 
 
@@ -75,8 +75,8 @@ def test_cache_dir_changes_with_the_extraction_version(tmp_path, monkeypatch):
 def test_corrupted_cache_is_detected_and_rebuilt(tmp_path):
     dm = tiny(tmp_path)
     dm.prepare_data()
-    before = np.load(dm.cache_dir / "test" / "000" / "patches.npy")
-    target = dm.cache_dir / "test" / "000" / "patches.npy"
+    target = dm.cache_dir / "test" / "000" / "voxel_codes.npy"
+    before = np.load(target)
     target.write_bytes(target.read_bytes()[: target.stat().st_size // 2])  # truncate
     again = tiny(tmp_path)
     again.prepare_data()
@@ -91,7 +91,7 @@ def test_interrupted_extraction_restarts_cleanly(tmp_path):
     (dm.cache_dir / "meta.json").unlink()  # as if stopped before the end
     leftover = dm.cache_dir / "train" / ".001.tmp-999"
     leftover.mkdir()
-    (leftover / "patches.npy").write_bytes(b"partial")
+    (leftover / "voxel_codes.npy").write_bytes(b"partial")
     again = tiny(tmp_path)
     again.prepare_data()
     assert not leftover.exists() and (again.cache_dir / "meta.json").is_file()
@@ -102,6 +102,10 @@ def test_bad_config_values():
         tiny(None, patch={"cube_size": 0})
     with pytest.raises(DataError, match="data.channels"):
         tiny(None, channels=["colour"])
+    with pytest.raises(DataError, match=r"data.extract_workers=0: must be >= 1 \(or null for the number of cores\)"):
+        tiny(None, extract_workers=0)
+    with pytest.raises(DataError, match="data.storage='zip': choose from sparse, dense"):
+        tiny(None, storage="zip")
     short = tiny(None, source=functools.partial(SyntheticSequence, frames=3))
     with pytest.raises(DataError, match=r"3 frames, but tracking needs at least data.tracks.frames=5"):
         short.prepare_data()

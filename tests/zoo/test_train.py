@@ -137,3 +137,15 @@ def test_two_process_ddp_on_cpu(cache, tmp_path, head):
     assert res.returncode == 0, res.stderr[-3000:]
     assert sorted(p.name for p in (tmp_path / "checkpoints").glob("*.ckpt")) == ["best.ckpt", "last.ckpt"]
     assert json.loads((tmp_path / "metrics.json").read_text())["steps"] == 4
+
+
+def test_ddp_ranks_extract_their_shares_of_a_fresh_cache(tmp_path):
+    res = _cli("trainer=ddp", *TINY_DATA, "data.sequences.train=[0,1]", "data.sequences.test=[2,3]", *SHORT,
+               "test=false", f"paths.cache_dir={tmp_path / 'cache'}", f"hydra.run.dir={tmp_path / 'run'}")
+    assert res.returncode == 0, res.stderr[-3000:]
+    shares = {line.split(":")[0]: line.split(": ")[-1] for line in res.stdout.splitlines() if line.startswith("rank ")}
+    # every other part of train 000-001, val 000, test 000-001 to each rank
+    assert shares == {"rank 0 of 2": "train/000, val/000, test/001", "rank 1 of 2": "train/001, test/000"}, res.stdout
+    parts = sorted(p.parent.name for p in (tmp_path / "cache").rglob("[0-9][0-9][0-9]/part.json"))
+    assert parts == ["000", "000", "000", "001", "001"]  # train 000-001, val 000, test 000-001, each once
+    assert json.loads((tmp_path / "run" / "metrics.json").read_text())["steps"] == 4

@@ -1,0 +1,61 @@
+"""How a cache part stores its patches: `dense` (one (P, 2, R, R) uint8 array) or `sparse` (only the
+occupied voxels: a patch is mostly empty, code 0 in both channels, so storing each occupied voxel's
+position and two codes takes ~6x less disk at the default settings). Both are memory-mapped and read
+by row, so a training process never loads a split whole.
+
+Sparse arrays of a part: `voxel_start` (P+1,) int64 row offsets, `voxel_index` (V,) uint16 positions in
+the R x R grid, `voxel_codes` (V, 2) uint8 depth and intensity codes.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from datamodules.errors import DataError
+
+STORAGES = ("sparse", "dense")
+
+
+def check_storage(storage: str) -> None:
+    if storage not in STORAGES:
+        raise DataError(f"data.storage={storage!r}: choose from {', '.join(STORAGES)}")
+
+
+def encode(patches: np.ndarray, storage: str) -> dict[str, np.ndarray]:
+    """The arrays that store uint8 patches (P, 2, R, R) in `storage`."""
+    if storage == "dense":
+        return {"patches": patches}
+    p, c, r, _ = patches.shape
+    flat = patches.reshape(p, c, r * r)
+    row, index = np.nonzero((flat != 0).any(axis=1))
+    start = np.zeros(p + 1, np.int64)
+    np.cumsum(np.bincount(row, minlength=p), out=start[1:])
+    return {"voxel_start": start, "voxel_index": index.astype(np.uint16),
+            "voxel_codes": np.ascontiguousarray(flat[row, :, index])}
+
+
+class PartPatches:
+    """Row access to the patches of one memory-mapped part, dense or sparse."""
+
+    def __init__(self, directory: Path, resolution: int):
+        self.resolution = resolution
+        if (directory / "patches.npy").is_file():
+            self.dense = np.load(directory / "patches.npy", mmap_mode="r", allow_pickle=False)
+        else:
+            self.dense = None
+            self.start, self.index, self.codes = (np.load(directory / f"{name}.npy", mmap_mode="r", allow_pickle=False)
+                                                  for name in ("voxel_start", "voxel_index", "voxel_codes"))
+
+    def rows(self, rows: np.ndarray) -> np.ndarray:
+        """uint8 patches (len(rows), 2, R, R)."""
+        if self.dense is not None:
+            return np.asarray(self.dense[rows])
+        r = self.resolution
+        begin, end = self.start[rows], self.start[rows + 1]
+        counts = end - begin
+        owner = np.repeat(np.arange(len(rows)), counts)
+        voxel = np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts) + np.repeat(begin, counts)
+        out = np.zeros((len(rows), r * r, 2), np.uint8)
+        out[owner, self.index[voxel]] = self.codes[voxel]
+        return out.transpose(0, 2, 1).reshape(len(rows), 2, r, r)
