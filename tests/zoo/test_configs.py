@@ -50,3 +50,14 @@ def test_paper_and_default_schedules():
     assert (default.trainer.max_epochs, default.trainer.max_steps, default.trainer.val_check_interval) == (1, 3000, 500)
     assert default.scheduler._target_ == "torch.optim.lr_scheduler.OneCycleLR"
     assert _compose("train", "experiment=ablation").hydra.sweeper.params["data.channels"].count("[") == 3
+
+
+def test_the_slurm_launcher_asks_for_the_trainers_nodes_and_devices():
+    pytest.importorskip("hydra_plugins.hydra_submitit_launcher", reason="pip install -e '.[cluster]'")
+    cfg = _compose("train", "hydra/launcher=slurm", "trainer=ddp", "trainer.devices=4", "trainer.num_nodes=3",
+                   "hydra.launcher.partition=gpu")
+    launcher = cfg.hydra.launcher
+    assert launcher._target_ == "hydra_plugins.hydra_submitit_launcher.submitit_launcher.SlurmLauncher"
+    assert (launcher.nodes, launcher.tasks_per_node, launcher.gpus_per_node, launcher.partition) == (3, 4, 4, "gpu")
+    local = _compose("train", "hydra/launcher=submitit_local").hydra.launcher
+    assert local._target_.endswith("LocalLauncher") and local.tasks_per_node == 1
