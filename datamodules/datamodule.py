@@ -1,5 +1,5 @@
-"""`PatchPairDataModule`: extraction into the cache in `prepare_data()`, memory-mapped pair datasets in
-`setup()`. Usable from Hydra (`conf/data/*.yaml`) and from plain Python:
+"""`PatchPairDataModule`: extraction into the cache in `prepare_data()` (under multi-process DDP in
+`setup()`, every rank extracting its share), memory-mapped pair datasets in `setup()`. Usable from Hydra (`conf/data/*.yaml`) and from plain Python:
 
     dm = PatchPairDataModule(source=functools.partial(SyntheticSequence, frames=20),
                              sequence_arg="seed", sequences={"train": [0, 1], "val": [2], "test": [3]})
@@ -63,7 +63,7 @@ class PatchPairDataModule(L.LightningDataModule):
         self.batch_size, self.eval_batch_size, self.num_workers = batch_size, eval_batch_size, num_workers
         if extract_workers is not None and extract_workers < 1:
             raise DataError(f"data.extract_workers={extract_workers}: must be >= 1 (or null for the number of cores)")
-        check_storage(storage)
+        check_storage(storage, self.patch.resolution)
         self.extract_workers, self.storage = extract_workers, storage
         self.cache_root = Path(cache_dir or DEFAULT_CACHE) / "patches"
         self.stats: dict = {}
@@ -121,18 +121,19 @@ class PatchPairDataModule(L.LightningDataModule):
             return
         self._begin()
         start = time.perf_counter()
-        run_jobs(self._jobs(), self._workers())
+        run_jobs(self._jobs(), *self._processes())
         self._finish(time.perf_counter() - start)
 
     def _distributed(self) -> bool:
         trainer = getattr(self, "trainer", None)
         return trainer is not None and trainer.world_size > 1
 
-    def _workers(self) -> int:
-        if self.extract_workers is not None:
-            return self.extract_workers
-        local = self.trainer.num_devices if self._distributed() else 1
-        return max(1, (os.cpu_count() or 1) // local)
+    def _processes(self) -> tuple[int, int]:
+        """(extraction processes, threads each) sharing this process's cores with the node's other ranks."""
+        cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+        cores = max(1, cores // (self.trainer.num_devices if self._distributed() else 1))
+        workers = self.extract_workers or cores
+        return workers, max(1, cores // workers)
 
     def _jobs(self, rank: int = 0, world: int = 1) -> list[PartJob]:
         """The missing parts among every `world`-th part from `rank` (all parts: the same shares on every
@@ -148,10 +149,14 @@ class PatchPairDataModule(L.LightningDataModule):
         clear_temporaries(root)
 
     def _extract_distributed(self) -> None:
-        """Each DDP rank extracts its share of the parts into the shared cache; rank 0 then writes the
-        pairs and `meta.json`, once, after a barrier."""
+        """Each DDP rank extracts its share of the missing parts into the shared cache; rank 0 then writes
+        the pairs and `meta.json`, once, after a barrier. Rank 0 decides whether the cache is complete, so
+        every rank takes the same path; a rank that fails stops all of them."""
         trainer = self.trainer
         strategy, rank, world = trainer.strategy, trainer.global_rank, trainer.world_size
+        if strategy.broadcast(self._valid_meta(self.cache_dir) is not None if rank == 0 else None, src=0):
+            self._load_meta()
+            return
         if rank == 0:
             self._begin()
         strategy.barrier()
@@ -159,8 +164,15 @@ class PatchPairDataModule(L.LightningDataModule):
         jobs = self._jobs(rank, world)
         names = ", ".join(str(job.directory.relative_to(self.cache_dir)) for job in jobs) or "none missing"
         print(f"rank {rank} of {world}: extracting {len(jobs)} parts of {self.cache_dir.name}: {names}", flush=True)
-        run_jobs(jobs, self._workers())
-        strategy.barrier()
+        error = None
+        try:
+            run_jobs(jobs, *self._processes())
+        except Exception as e:  # noqa: BLE001 - re-raised below, after telling the other ranks
+            error = e
+        if not strategy.reduce_boolean_decision(error is None, all=True):
+            if error is not None:
+                raise error
+            raise DataError(f"{self.cache_dir}: another rank failed to extract its parts (see its error)")
         if rank == 0:
             self._finish(time.perf_counter() - start)
         strategy.barrier()

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import functools
 import multiprocessing
-import os
 from collections.abc import Callable, Mapping
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
@@ -55,18 +54,22 @@ class PartJob:
 
 
 def _init_worker(threads: int) -> None:
-    numba.set_num_threads(threads)
+    numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
 
 
-def run_jobs(jobs: list[PartJob], workers: int) -> None:
-    """Run `jobs` in this process (`workers` 1) or in a pool of `workers` spawned processes sharing the
-    cores (numba threads per process = cores // workers)."""
+def run_jobs(jobs: list[PartJob], workers: int, threads: int) -> None:
+    """Run `jobs` in this process (`workers` 1) or in a pool of `workers` spawned processes, each with
+    `threads` numba threads."""
     if workers <= 1 or len(jobs) <= 1:
-        for job in jobs:
-            job.run()
+        previous = numba.get_num_threads()
+        numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
+        try:
+            for job in jobs:
+                job.run()
+        finally:
+            numba.set_num_threads(previous)
         return
     workers = min(workers, len(jobs))
-    threads = max(1, (os.cpu_count() or 1) // workers)
     context = multiprocessing.get_context("spawn")  # no fork of a process holding OpenMP / torch threads
     with ProcessPoolExecutor(workers, mp_context=context, initializer=_init_worker, initargs=(threads,)) as pool:
         futures = [pool.submit(job.run, False) for job in jobs]

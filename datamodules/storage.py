@@ -17,22 +17,31 @@ from datamodules.errors import DataError
 STORAGES = ("sparse", "dense")
 
 
-def check_storage(storage: str) -> None:
+def check_storage(storage: str, resolution: int) -> None:
     if storage not in STORAGES:
         raise DataError(f"data.storage={storage!r}: choose from {', '.join(STORAGES)}")
+    if storage == "sparse" and resolution > 256:
+        raise DataError(f"data.patch.resolution={resolution}: at most 256 with data.storage=sparse (uint16 voxel "
+                        "positions); use data.storage=dense")
 
 
-def encode(patches: np.ndarray, storage: str) -> dict[str, np.ndarray]:
-    """The arrays that store uint8 patches (P, 2, R, R) in `storage`."""
+def encode(patches: np.ndarray, storage: str, chunk: int = 4096) -> dict[str, np.ndarray]:
+    """The arrays that store uint8 patches (P, 2, R, R) in `storage` (sparse: `chunk` patches at a time,
+    so the temporary index arrays stay small)."""
     if storage == "dense":
         return {"patches": patches}
     p, c, r, _ = patches.shape
-    flat = patches.reshape(p, c, r * r)
-    row, index = np.nonzero((flat != 0).any(axis=1))
+    counts, index, codes = [], [], []
+    for i in range(0, p, chunk):
+        flat = patches[i:i + chunk].reshape(-1, c, r * r)
+        row, voxel = np.nonzero((flat != 0).any(axis=1))
+        counts.append(np.bincount(row, minlength=len(flat)))
+        index.append(voxel.astype(np.uint16))
+        codes.append(flat[row, :, voxel])
     start = np.zeros(p + 1, np.int64)
-    np.cumsum(np.bincount(row, minlength=p), out=start[1:])
-    return {"voxel_start": start, "voxel_index": index.astype(np.uint16),
-            "voxel_codes": np.ascontiguousarray(flat[row, :, index])}
+    np.cumsum(np.concatenate(counts) if counts else np.zeros(0, np.int64), out=start[1:])
+    return {"voxel_start": start, "voxel_index": np.concatenate(index) if index else np.zeros(0, np.uint16),
+            "voxel_codes": np.concatenate(codes) if codes else np.zeros((0, c), np.uint8)}
 
 
 class PartPatches:

@@ -107,7 +107,8 @@ class Descriptor(ABC):
         """A trained descriptor from a `.ckpt`, a run directory or a multirun directory with one run;
         `keypoints` overrides fields of the recorded sampling that `describe(scan)` uses ({"radius": 0.5});
         `precision` 'bf16' | 'fp32' (default: bf16 where the CPU has bfloat16 units); `compile`: run the
-        network through `torch.compile` (seconds once per process, then ~1.3x faster on a CPU)."""
+        network through `torch.compile` (seconds once per process; faster for most backbones, see
+        `zoo.bench 'suites=[inference]'`)."""
         from zoo.learned import LearnedDescriptor
 
         return LearnedDescriptor.from_checkpoint(path, device, keypoints=keypoints, precision=precision,

@@ -5,7 +5,7 @@ follows a convolution or linear layer folded into its weights, stored channels_l
 bf16 where the descriptor runs in bf16 (no per-call casts, as autocast makes), and optionally compiled by
 `torch.compile` (Inductor with frozen weights, which fuses the ReLUs, pools and concatenations around the
 oneDNN convolutions). Batches of 64 patches keep a DenseNet's 64x64x16 activations in the CPU's cache,
-where batches of 1024 spill to memory (`python -m zoo.bench 'suites=[models]'` shows each step's gain).
+where batches of 1024 spill to memory (`python -m zoo.bench 'suites=[inference]'` shows each step's gain).
 """
 from __future__ import annotations
 
@@ -14,11 +14,12 @@ import warnings
 
 import torch
 from torch import nn
+from torch._dynamo.exc import BackendCompilerFailed
 from torch.fx.experimental.optimization import fuse
 
 from zoo.module import DescriptorModule
 
-CPU_BATCH = 64  # patches per network call on a CPU: fastest on the 2-core Xeon of zoo.bench models
+CPU_BATCH = 64  # patches per network call on a CPU: fastest for DenseNet on a 2-core Xeon (zoo.bench inference)
 GPU_BATCH = 1024
 
 
@@ -40,21 +41,28 @@ def inference_graph(module: DescriptorModule, dtype: torch.dtype = torch.float32
 
 
 class CompiledGraph:
-    """`torch.compile` of an inference graph for one batch size (shorter batches are padded, so the graph
-    compiles once); falls back to the uncompiled graph with a warning where compiling fails."""
+    """`torch.compile` of an inference graph for batches of exactly `batch` patches (shorter ones are
+    padded, so the graph compiles once); where the first call's compilation fails (no C++ compiler, say),
+    it warns and runs the graph uncompiled."""
 
     def __init__(self, graph: nn.Module, batch: int):
         self.graph, self.batch = graph, batch
         self.compiled = torch.compile(graph, dynamic=False, options={"freezing": True})
+        self.ready = False
 
     def __call__(self, x: torch.Tensor) -> torch.Tensor:
         n = len(x)
-        if n < self.batch:
-            x = torch.cat([x, x.new_zeros(self.batch - n, *x.shape[1:])])
+        if n > self.batch:
+            raise ValueError(f"CompiledGraph: {n} patches in one call; at most batch={self.batch}")
+        x = torch.cat([x, x.new_zeros(self.batch - n, *x.shape[1:])]) if n < self.batch else x
+        x = x.contiguous(memory_format=torch.channels_last)
+        if self.ready:
+            return self.compiled(x)[:n]
         try:
-            return self.compiled(x.contiguous(memory_format=torch.channels_last))[:n]
-        except Exception as error:  # noqa: BLE001 - any compiler failure: run the same graph uncompiled
-            warnings.warn(f"torch.compile failed ({type(error).__name__}: {error}); running the inference graph "
-                          "uncompiled", stacklevel=2)
+            out = self.compiled(x)
+        except BackendCompilerFailed as error:
+            warnings.warn(f"torch.compile failed ({error}); running the inference graph uncompiled", stacklevel=2)
             self.compiled = self.graph
-            return self.graph(x.contiguous(memory_format=torch.channels_last))[:n]
+            out = self.graph(x)
+        self.ready = True
+        return out[:n]

@@ -81,8 +81,8 @@ def alignment_figure(a: np.ndarray, b: np.ndarray, aligned: np.ndarray | None, s
 
 
 def timing_figure(per_feature: dict[str, dict[float, float]], per_scan: dict[str, dict[int, float]]) -> plt.Figure:
-    """Computation time, one line per method: seconds per feature against the neighbourhood radius (the
-    paper's Table IV) and seconds per scan against the keypoint count (Table V), both on log axes."""
+    """Computation time, one line per method: ms per feature (given in seconds) against the neighbourhood
+    radius (the paper's Table IV) and seconds per scan against the keypoint count (Table V), log axes."""
     fig, (left, right) = plt.subplots(1, 2, figsize=(11, 4.5))
     for name in per_feature:
         left.plot(list(per_feature[name]), [1e3 * s for s in per_feature[name].values()], marker="o", label=name)

@@ -8,3 +8,6 @@ num_nodes: 1
 strategy:
   _target_: lightning.pytorch.strategies.DDPStrategy
   process_group_backend: gloo
+  timeout:              # how long a rank waits at a barrier (the extraction of a node's share included)
+    _target_: datetime.timedelta
+    hours: 4

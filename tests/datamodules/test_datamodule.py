@@ -106,6 +106,8 @@ def test_bad_config_values():
         tiny(None, extract_workers=0)
     with pytest.raises(DataError, match="data.storage='zip': choose from sparse, dense"):
         tiny(None, storage="zip")
+    with pytest.raises(DataError, match="data.patch.resolution=300: at most 256 with data.storage=sparse"):
+        tiny(None, patch={"resolution": 300})
     short = tiny(None, source=functools.partial(SyntheticSequence, frames=3))
     with pytest.raises(DataError, match=r"3 frames, but tracking needs at least data.tracks.frames=5"):
         short.prepare_data()

@@ -66,6 +66,10 @@ def test_sparse_encoding_of_known_patches(tmp_path):
     for name, array in arrays.items():
         np.save(tmp_path / f"{name}.npy", array)
     np.testing.assert_array_equal(PartPatches(tmp_path, 4).rows(np.array([2, 0, 1])), patches[[2, 0, 1]])
+    none = encode(np.zeros((0, 2, 4, 4), np.uint8), "sparse", chunk=2)  # a sequence without tracks
+    assert none["voxel_start"].tolist() == [0] and none["voxel_codes"].shape == (0, 2)
+    chunked = encode(patches, "sparse", chunk=2)  # chunks give the same arrays
+    assert all(np.array_equal(chunked[k], arrays[k]) for k in arrays)
 
 
 KILLED = """

@@ -67,3 +67,5 @@ def test_the_compiled_graph_pads_short_batches_and_matches():
         torch.testing.assert_close(compiled(x), graph(x), atol=1e-4, rtol=1e-4)
         assert compiled(patches(8)).shape == (8, 256)
     assert compiled.compiled is not graph  # compiled, not the fallback
+    with pytest.raises(ValueError, match="at most batch=8"):
+        compiled(patches(9))

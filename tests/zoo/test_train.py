@@ -146,6 +146,10 @@ def test_ddp_ranks_extract_their_shares_of_a_fresh_cache(tmp_path):
     shares = {line.split(":")[0]: line.split(": ")[-1] for line in res.stdout.splitlines() if line.startswith("rank ")}
     # every other part of train 000-001, val 000, test 000-001 to each rank
     assert shares == {"rank 0 of 2": "train/000, val/000, test/001", "rank 1 of 2": "train/001, test/000"}, res.stdout
-    parts = sorted(p.parent.name for p in (tmp_path / "cache").rglob("[0-9][0-9][0-9]/part.json"))
-    assert parts == ["000", "000", "000", "001", "001"]  # train 000-001, val 000, test 000-001, each once
     assert json.loads((tmp_path / "run" / "metrics.json").read_text())["steps"] == 4
+    meta = next((tmp_path / "cache").rglob("meta.json"))
+    written = meta.stat().st_mtime_ns
+    again = _cli("trainer=ddp", *TINY_DATA, "data.sequences.train=[0,1]", "data.sequences.test=[2,3]", *SHORT,
+                 "test=false", f"paths.cache_dir={tmp_path / 'cache'}", f"hydra.run.dir={tmp_path / 'again'}")
+    assert again.returncode == 0, again.stderr[-3000:]
+    assert "extracting" not in again.stdout and meta.stat().st_mtime_ns == written  # the finished cache is reused

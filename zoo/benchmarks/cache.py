@@ -1,5 +1,5 @@
 """The extraction cache at scale: bytes per patch dense and sparse (measured on the `data` config's
-training split), the cache size that gives for all 22 KITTI odometry sequences, and training items/s
+training split, its pair lists included), the cache size that gives for all 22 KITTI odometry sequences, and training items/s
 the DataLoader serves from each storage against the training rate of the default model (same run)."""
 from __future__ import annotations
 
@@ -28,7 +28,8 @@ def _data(data: DictConfig, storage: str) -> PatchPairDataModule:
 
 
 def _bytes(dm: PatchPairDataModule, split: str = "train") -> int:
-    return sum(p.stat().st_size for p in (dm.cache_dir / split).glob("[0-9][0-9][0-9]/*.npy"))
+    """Bytes of a split in the cache: its parts and its pair lists."""
+    return sum(p.stat().st_size for p in (dm.cache_dir / split).rglob("*.npy"))
 
 
 def _items_per_s(dm: PatchPairDataModule, batches: int) -> float:
@@ -59,8 +60,8 @@ def run(cfg: DictConfig, data: DictConfig) -> tuple[dict[str, float], str]:
                      for s in ("dense", "sparse"))
     report = (f"## Cache at scale ({dense.name}: {patches:,} training patches from {frames} frames = "
               f"{patches / frames:.0f} per frame; DataLoader with {data.num_workers} workers, batch {data.batch_size})"
-              "\n\n| storage | bytes per patch | smaller | full KITTI odometry (GB) | loader items/s | vs training "
-              f"|\n|---|---|---|---|---|---|\n{rows}\n\nKITTI: {KITTI_FRAMES:,} frames at this config's patches per "
+              "\n\n| storage | bytes per patch (with its track, frame, world and pairs) | smaller | full KITTI odometry (GB) | loader items/s | vs training "
+              f"|\n|---|---|---|---|---|---|\n{rows}\n\nKITTI: {KITTI_FRAMES:,} frames at this config's patches and pairs per "
               f"frame. Training: DenseNet + metric, {training:,.0f} items/s (bf16 where available), measured in this run. "
               f"Cache: `{Path(dense.cache_root)}`.\n")
     return metrics, report

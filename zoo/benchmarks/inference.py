@@ -7,6 +7,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from contextlib import nullcontext
+from pathlib import Path
 
 import numpy as np
 import torch
@@ -15,6 +16,7 @@ from torch.utils.flop_counter import FlopCounterMode
 
 from datamodules.patches import decode
 from zoo.app import evaluation_data
+from zoo.eval import check_patch
 from zoo.checkpoints import default_data_info
 from zoo.learned import LearnedDescriptor
 from zoo.metrics import fpr_at_tpr
@@ -59,15 +61,18 @@ def flops_per_patch(module: DescriptorModule) -> int:
 
 def levers(module: DescriptorModule, x: torch.Tensor, cfg: DictConfig, bf16: bool) -> list[tuple[str, float]]:
     """(step, patches/s), each step adding one lever to the one before; bf16 steps where `bf16`."""
-    fp32, low = (LearnedDescriptor(module, "", precision=p).graph for p in ("fp32", "bf16" if bf16 else "fp32"))
+    precision = "bf16" if bf16 else "fp32"
+    fp32, low = (LearnedDescriptor(module, "", precision=p).graph for p in ("fp32", precision))
     dtype = torch.bfloat16 if bf16 else torch.float32
     steps: list[tuple[str, Callable[[], object]]] = [
-        ("eager module, fp32, batches of 1024 (baseline)", lambda: embed_all(module.embed, x, 1024)),
-        ("+ bf16 autocast (the path before `zoo.inference`)",
-         lambda: embed_all(module.embed, x, 1024, autocast=bf16)),
-        ("+ BatchNorm folded, channels_last weights", lambda: embed_all(fp32, x, 1024, autocast=bf16)),
-        ("+ bf16 weights instead of autocast", lambda: embed_all(low, x, 1024, dtype)),
-        (f"+ batches of {cfg.batch}", lambda: embed_all(low, x, cfg.batch, dtype))]
+        ("eager module, fp32, batches of 1024 (baseline)", lambda: embed_all(module.embed, x, 1024))]
+    if bf16:
+        steps.append(("+ bf16 autocast (the path before `zoo.inference`)",
+                      lambda: embed_all(module.embed, x, 1024, autocast=True)))
+    steps.append(("+ BatchNorm folded, channels_last weights", lambda: embed_all(fp32, x, 1024, autocast=bf16)))
+    if bf16:
+        steps.append(("+ bf16 weights instead of autocast", lambda: embed_all(low, x, 1024, dtype)))
+    steps.append((f"+ batches of {cfg.batch}", lambda: embed_all(low, x, cfg.batch, dtype)))
     if cfg.compile:
         compiled = LearnedDescriptor(module, "", compile=True, batch=cfg.batch).graph
         steps.append(("+ torch.compile (Inductor, frozen weights)", lambda: embed_all(compiled, x, cfg.batch, dtype)))
@@ -79,6 +84,7 @@ def fidelity(ckpt: str, data: DictConfig, cfg: DictConfig) -> dict[str, float]:
     (default precision, and compiled where `cfg.compile`), all scored by the head in fp32."""
     d = LearnedDescriptor.from_checkpoint(ckpt)
     dm = evaluation_data(data)
+    check_patch(d, dm, Path(ckpt))
     dm.prepare_data()
     arrays = dm.pair_arrays("test")
     pairs, labels = np.array(arrays["pairs"]), torch.from_numpy(np.array(arrays["labels"]))
@@ -112,7 +118,7 @@ def run(cfg: DictConfig, data: DictConfig) -> tuple[dict[str, float], str]:
             module = DescriptorModule({"name": backbone}, {"name": head}, data=default_data_info()).eval()
             flops = flops_per_patch(module)
             rows = levers(module, x, cfg, bf16)
-            base, best = rows[0][1], rows[-1][1]
+            base, (best_step, best) = rows[0][1], max(rows, key=lambda row: row[1])
             share = flops * best / peaks[precision]
             metrics |= {f"inference/{module.name}/flops_per_patch": flops,
                         f"inference/{module.name}/baseline_per_s": base,
@@ -120,7 +126,7 @@ def run(cfg: DictConfig, data: DictConfig) -> tuple[dict[str, float], str]:
                         f"inference/{module.name}/share_of_peak": share}
             lines = [f"| {name} | {rate:,.0f} | {rate / rows[max(i - 1, 0)][1]:.2f}x | {rate / base:.2f}x |"
                      for i, (name, rate) in enumerate(rows)]
-            sections.append(f"### {module.name}: {flops / 1e6:.1f} MFLOP per patch; best path "
+            sections.append(f"### {module.name}: {flops / 1e6:.1f} MFLOP per patch; fastest path ({best_step.lstrip('+ ')}) "
                             f"{flops * best / 1e9:.0f} GFLOP/s = {100 * share:.0f} % of the {precision} matmul peak\n\n"
                             "| step | descriptors/s | vs step before | vs baseline |\n|---|---|---|---|\n"
                             + "\n".join(lines) + "\n")

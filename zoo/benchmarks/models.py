@@ -33,21 +33,17 @@ def _train_rate(module: DescriptorModule, batch: int, steps: int, bf16: bool) ->
     return 2 * batch * steps / (time.perf_counter() - start)
 
 
-def _embed_rate(module: DescriptorModule, batch: int, bf16: bool) -> float:
+def _embed_rate(module: DescriptorModule, batch: int, bf16: bool, repeats: int = 3) -> float:
     x = torch.rand(batch, module.hparams.in_channels, 64, 64)
     module.eval()
-    with torch.no_grad(), torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
-        module.embed(x)
-        start = time.perf_counter()
-        module.embed(x)
-        return batch / (time.perf_counter() - start)
+    return patches_per_s(lambda: embed_all(module.embed, x, batch, autocast=bf16), batch, repeats)
 
 
-def _graph_rate(module: DescriptorModule, batch: int) -> float:
-    """Descriptors/s of the inference graph in the descriptor's default precision and batch size."""
-    d = LearnedDescriptor(module, module.name)
+def _graph_rate(module: DescriptorModule, batch: int, bf16: bool, repeats: int = 3) -> float:
+    """Descriptors/s of the inference graph in the eager figure's precision, at its own batch size."""
+    d = LearnedDescriptor(module, module.name, precision="bf16" if bf16 else "fp32")
     x = torch.rand(batch, module.hparams.in_channels, 64, 64)
-    return patches_per_s(lambda: embed_all(d.graph, x, d.batch, d.dtype), batch, repeats=1)
+    return patches_per_s(lambda: embed_all(d.graph, x, d.batch, d.dtype), batch, repeats)
 
 
 def run(cfg: DictConfig, data: DictConfig) -> tuple[dict[str, float], str]:
@@ -61,7 +57,7 @@ def run(cfg: DictConfig, data: DictConfig) -> tuple[dict[str, float], str]:
             bb_params = sum(p.numel() for p in module.backbone.parameters())
             rate = _train_rate(module, cfg.batch_size, cfg.steps, bf16)
             embed = _embed_rate(module, cfg.embed_batch, bf16)
-            graph = _graph_rate(module, cfg.embed_batch)
+            graph = _graph_rate(module, cfg.embed_batch, bf16)
             metrics |= {f"models/{name}/params": params, f"models/{name}/backbone_params": bb_params,
                         f"models/{name}/train_pairs_per_s": rate, f"models/{name}/embed_patches_per_s": embed,
                         f"models/{name}/graph_patches_per_s": graph,

@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 from omegaconf import DictConfig
 
+from datamodules.errors import DataError
 from datamodules.keypoints import uniform_sample
 from datamodules.patches import PatchExtractor, PatchParams
 from zoo.api import Descriptor, Features
@@ -86,7 +87,6 @@ class Methods:
                     self.learned[d.name] = d
         self.handcrafted = list(cfg.handcrafted)
         self.normals_s = seconds(lambda: normals(points))
-        self._network: dict[str, float] = {}
         for name in self.handcrafted:  # compile the descriptors' kernels before timing them
             Descriptor.handcrafted(name, radius=0.5).describe((points[:3000], intensity[:3000]), points[:4])
         for d in self.learned.values():
@@ -129,9 +129,8 @@ def sample(points: np.ndarray, radius: float) -> tuple[np.ndarray, float]:
     return keys, time.perf_counter() - start
 
 
-def table_iv(m: Methods, cfg: DictConfig) -> tuple[dict[str, dict[float, Cell]], str, int]:
-    """Per-feature cells (seconds) per method and radius, the markdown table, the keypoint count."""
-    keys, _ = sample(m.points, cfg.sampling)
+def table_iv(m: Methods, cfg: DictConfig, keys: np.ndarray) -> tuple[dict[str, dict[float, Cell]], str]:
+    """Per-feature cells (seconds) per method and radius at `keys`, and the markdown table."""
     k = len(keys)
     cells: dict[str, dict[float, Cell]] = {}
     lines = []
@@ -150,7 +149,7 @@ def table_iv(m: Methods, cfg: DictConfig) -> tuple[dict[str, dict[float, Cell]],
     header = ("| method | " + " | ".join(f"{r} m" for r in cfg.radii) + " |\n|---|" + "---|" * len(cfg.radii))
     text = (f"### Table IV: ms per feature against the neighbourhood radius (sampling {cfg.sampling} m, {k:,} "
             "keypoints; learned: patch + network = total)\n\n" + header + "\n" + "\n".join(lines) + "\n")
-    return cells, text, k
+    return cells, text
 
 
 def table_v(m: Methods, cfg: DictConfig) -> tuple[dict[str, dict[float, Cell]], str, dict[float, tuple[int, float]]]:
@@ -182,11 +181,14 @@ def table_v(m: Methods, cfg: DictConfig) -> tuple[dict[str, dict[float, Cell]], 
 
 
 def run(cfg: DictConfig, data: DictConfig) -> tuple[dict[str, float], str]:
+    if cfg.pilot < 1 or not cfg.cap_s > 0:
+        raise DataError(f"tables.pilot={cfg.pilot}, tables.cap_s={cfg.cap_s}: need pilot >= 1 keypoint and cap_s > 0 s")
     points, intensity, what = _scan(cfg)
     m = Methods(cfg, points, intensity)
-    iv, iv_text, k = table_iv(m, cfg)
-    v, v_text, counts = table_v(m, cfg)
     keys, _ = sample(points, cfg.sampling)
+    k = len(keys)
+    iv, iv_text = table_iv(m, cfg, keys)
+    v, v_text, counts = table_v(m, cfg)
     rng = np.random.default_rng(0)
     n = min(cfg.match_size, len(keys))
     small = keys[rng.choice(len(keys), n, replace=False)]
@@ -200,12 +202,11 @@ def run(cfg: DictConfig, data: DictConfig) -> tuple[dict[str, float], str]:
     whole = ""
     if cfg.sampling in counts:
         count, sampling_s = counts[cfg.sampling]
-        totals = {name: sampling_s + v[name][cfg.sampling].seconds for name in m.learned}
-        metrics |= {f"tables/whole_scan/{name}_s": t for name, t in totals.items()}
-        whole = (f"Whole scan, sampling {cfg.sampling} m, {count:,} keypoints, cube {cfg.radius} m: keypoints + patches "
-                 "+ descriptors " + ", ".join(f"{name} {t:.2f} s" for name, t in totals.items())
-                 + "".join(f"; {name.upper()} {v[name.upper()][cfg.sampling].text(digits=2)} s"
-                           for name in m.handcrafted) + ".\n\n")
+        totals = {name: Cell(sampling_s) + v[name][cfg.sampling] for name in m.names}
+        metrics |= {f"tables/whole_scan/{name}_s": t.seconds for name, t in totals.items()}
+        whole = (f"Whole scan, sampling {cfg.sampling} m, {count:,} keypoints, radius {cfg.radius} m, keypoint sampling "
+                 "included (learned: keypoints + patches + descriptors; handcrafted: keypoints + normals + "
+                 "descriptors): " + ", ".join(f"{name} {t.text(digits=2)} s" for name, t in totals.items()) + ".\n\n")
     match_text = (f"### Matching: seconds of `Descriptor.match` (mutual best match)\n\n| method | {k:,} x {k:,} "
                   f"(sampling {cfg.sampling} m) | {n:,} x {n:,} |\n|---|---|---|\n"
                   + "\n".join(f"| {name} | {scans[name].text()} | {square[name].text()} |" for name in m.names) + "\n")
