@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-VERSION = 2
+VERSION = 3  # bump when the cache's content changes for the same config (3: tracks agree pairwise)
 DEFAULT_CACHE = Path.home() / ".cache" / "lidar_zoo"  # where no cache_dir is given
 
 

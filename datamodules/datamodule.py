@@ -213,8 +213,10 @@ class PatchPairDataModule(L.LightningDataModule):
         if not parts:
             return stats
         track, world, group = _concat(parts)
-        positives = positive_pairs(track)
         rng = np.random.default_rng([self.pairs.seed, SPLITS.index(split)])
+        positives = positive_pairs(track)
+        swap = rng.random(len(positives)) < 0.5  # either frame first: no earlier -> later cue for the head
+        positives[swap] = positives[swap, ::-1]
         if split == "train":
             negatives = negative_pairs(track, world, group, len(positives) * self.pairs.neg_per_pos,
                                        self.pairs.negative_min_distance, rng)

@@ -2,13 +2,21 @@
 
 A keypoint p of the window's first frame t maps to the world point P = T_t p. In each later frame f of
 the window, the scan point q nearest T_f^-1 P must lie within `radius`, and the match must be mutual:
-the point of frame t nearest q (in the world) must be p itself. A keypoint that fails in any frame is
+the point of frame t nearest q (in the world) must be p itself. The observations must also agree with
+each other: any two of a track lie within `radius` in the world (every pair of them is a positive, and
+two later frames' points can otherwise be 2 x radius apart). A keypoint that fails in any frame is
 dropped, so surfaces that moved (cars driving by) and ambiguous places drop out. Windows of `frames`
 frames start every `stride` frames; `stride = frames` makes every frame belong to one window.
+
+The gate trades label precision for tracks. Share of positive pairs whose noise-free surface points lie
+within 0.2 m (simulated HDL-64E, seeds 2000-2001, 4 windows), and tracks per keypoint:
+gate 0.2 m without the agreement check 95.4 % (66 %); with it: 0.2 m 98.0 % (59 %), 0.15 m 99.1 % (52 %),
+0.1 m 99.5 % (38 %) — the default, as 0.1 m gates also halve the real-drive FPR95 of noisy positives.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
+from itertools import combinations
 
 import numpy as np
 import open3d as o3d
@@ -22,7 +30,7 @@ class TrackParams:
     """Config key `data.tracks`."""
 
     frames: int = 5
-    radius: float = 0.15
+    radius: float = 0.1
     stride: int = 5
 
     def __post_init__(self) -> None:
@@ -67,6 +75,9 @@ def track(scans: list[Scan], keypoints: np.ndarray, radius: float) -> np.ndarray
         back, _ = first.query(points[match])
         alive &= (dist <= radius) & (np.linalg.norm(world[0][back] - target, axis=1) <= radius)
         observed.append(match)
+    matched = np.stack([points[o] for points, o in zip(world, observed)], axis=1)  # (K, frames, 3)
+    for i, j in combinations(range(1, len(scans)), 2):
+        alive &= np.linalg.norm(matched[:, i] - matched[:, j], axis=1) <= radius
     return np.stack(observed, axis=1)[alive]
 
 

@@ -14,7 +14,7 @@ keypoints:
   min_points: 100      # drop keypoints whose cube holds fewer points
 tracks:
   frames: 5            # a keypoint must be tracked through this many frames
-  radius: 0.2          # nearest-point gate (m)
+  radius: 0.1          # nearest-point gate (m); any two observations of a track agree within it (tracks.py)
   stride: 5            # a new tracking window every `stride` frames
 patch:
   cube_size: 1.6       # edge of the cube (m), the paper's neighbourhood radius

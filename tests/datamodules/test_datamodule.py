@@ -45,6 +45,7 @@ def test_pairs_follow_tracks_and_distance(prepared):
     track, world = parts
     pos, neg = arrays["positives"], arrays["negatives"]
     assert (track[pos[:, 0]] == track[pos[:, 1]]).all()
+    assert 0.45 < (pos[:, 0] < pos[:, 1]).mean() < 0.55  # either frame first
     assert (track[neg[:, 0]] != track[neg[:, 1]]).all()
     assert (np.linalg.norm(world[neg[:, 0]] - world[neg[:, 1]], axis=1) >= 2.0).all()
     assert len(store) == len(track)

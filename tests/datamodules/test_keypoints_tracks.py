@@ -53,6 +53,14 @@ def test_exact_poses_in_exact_correspondences_out():
         np.testing.assert_array_equal(orders[f][observed[:, f]], orders[0][keys])
 
 
+def test_observations_of_a_track_must_agree_with_each_other():
+    far = np.array([[10.0, 0, 0], [-10.0, 0, 0]])
+    offsets = [0.0, 0.08, -0.08, 0.0, 0.0]  # frames 1 and 2: each 0.08 m from the keypoint, 0.16 m apart
+    scans = [_scan(np.concatenate([[[dx, 0.0, 0.0]], far])) for dx in offsets]
+    assert len(track(scans, np.array([0, 1]), radius=0.1)) == 1  # only the far point; the keypoint at 0 drops
+    assert len(track(scans, np.array([0, 1]), radius=0.2)) == 2
+
+
 def test_moving_object_keypoints_are_dropped():
     rng = np.random.default_rng(4)
     static = rng.uniform([-5, -5, 0], [5, 5, 0.01], (4000, 3))
@@ -69,11 +77,11 @@ def test_tracks_agree_with_simulator_correspondences():
     params = PatchParams()
     keys = select_keypoints(scans[0].points, PatchExtractor(scans[0].points, scans[0].intensity, params),
                             KeypointParams())
-    observed = track(scans, keys, radius=0.2)
-    assert len(observed) > 0.3 * len(keys)
+    observed = track(scans, keys, radius=0.1)
+    assert len(observed) > 0.25 * len(keys)
     agree = np.stack([true_match(scans[0], s, observed[:, 0], observed[:, f + 1], 0.2)
                       for f, s in enumerate(scans[1:])])
-    assert agree.mean() >= 0.95
+    assert agree.mean() >= 0.98
     movers = [k for k, v in seq.object_classes.items() if v == "moving_car"]
     assert not np.isin(scans[0].object_ids[observed[:, 0]], movers).any()
 
