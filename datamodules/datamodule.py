@@ -61,7 +61,7 @@ class PatchPairDataModule(L.LightningDataModule):
         if not self.channels or any(c not in CHANNELS for c in self.channels):
             raise DataError(f"data.channels={list(self.channels)}: choose one or both of {list(CHANNELS)}")
         self.batch_size, self.eval_batch_size, self.num_workers = batch_size, eval_batch_size, num_workers
-        if extract_workers is not None and extract_workers < 1:
+        if extract_workers is not None and (not isinstance(extract_workers, int) or extract_workers < 1):
             raise DataError(f"data.extract_workers={extract_workers}: must be >= 1 (or null for the number of cores)")
         check_storage(storage, self.patch.resolution)
         self.extract_workers, self.storage = extract_workers, storage
@@ -140,7 +140,8 @@ class PatchPairDataModule(L.LightningDataModule):
         rank, whatever others have finished)."""
         parts = [(split, i, entry) for split in SPLITS for i, entry in enumerate(self.sequences[split])]
         jobs = [PartJob(self.source, self.sequence_arg, entry, self.cache_dir / split / f"{i:03d}", self.keypoints,
-                        self.tracks, self.patch, self.storage) for split, i, entry in parts[rank::world]]
+                        self.tracks.split(split), self.patch, self.storage)
+                for split, i, entry in parts[rank::world]]
         return [job for job in jobs if load_arrays(job.directory) is None]
 
     def _begin(self) -> None:

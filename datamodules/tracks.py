@@ -9,13 +9,16 @@ dropped, so surfaces that moved (cars driving by) and ambiguous places drop out.
 frames start every `stride` frames; `stride = frames` makes every frame belong to one window.
 
 The gate trades label precision for tracks. Share of positive pairs whose noise-free surface points lie
-within 0.2 m (simulated HDL-64E, seeds 2000-2001, 4 windows), and tracks per keypoint:
-gate 0.2 m without the agreement check 95.4 % (66 %); with it: 0.2 m 98.0 % (59 %), 0.15 m 99.1 % (52 %),
-0.1 m 99.5 % (38 %) — the default, as 0.1 m gates also halve the real-drive FPR95 of noisy positives.
+within 0.2 m (simulated HDL-64E, seeds 2000-2001, 4 windows), and tracks per keypoint: gate 0.2 m without
+the agreement check 95.4 % (66 %); with it: 0.2 m 98.0 % (59 %), 0.15 m 99.1 % (52 %), 0.1 m 99.5 % (38 %).
+Evaluation labels must be right, training data plentiful: validation and test tracks use `eval_radius`
+(0.1 m), training tracks `radius` (0.2 m). Trained on 0.1 m tracks, the `make train` model scored worse
+on real scans (FPR95 4.99 % vs 4.12 % on the shared HDL-64E drive, 5.50 % vs 4.27 % on the HDL-32E pair):
+fewer positives, and none with the sampling offsets that real keypoints have.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from itertools import combinations
 
 import numpy as np
@@ -30,16 +33,22 @@ class TrackParams:
     """Config key `data.tracks`."""
 
     frames: int = 5
-    radius: float = 0.1
+    radius: float = 0.2
     stride: int = 5
+    eval_radius: float = 0.1
 
     def __post_init__(self) -> None:
         if self.frames < 2:
             raise DataError(f"data.tracks.frames={self.frames}: a track needs at least 2 frames (paper: 5)")
-        if not self.radius > 0:
-            raise DataError(f"data.tracks.radius={self.radius}: must be > 0 (m)")
+        for key in ("radius", "eval_radius"):
+            if not getattr(self, key) > 0:
+                raise DataError(f"data.tracks.{key}={getattr(self, key)}: must be > 0 (m)")
         if self.stride < 1:
             raise DataError(f"data.tracks.stride={self.stride}: must be >= 1")
+
+    def split(self, split: str) -> TrackParams:
+        """The tracking of `split`: validation and test with the evaluation gate."""
+        return self if split == "train" else replace(self, radius=self.eval_radius)
 
     def windows(self, length: int, name: str) -> range:
         """First frames of the tracking windows of a sequence of `length` frames."""

@@ -14,7 +14,8 @@ keypoints:
   min_points: 100      # drop keypoints whose cube holds fewer points
 tracks:
   frames: 5            # a keypoint must be tracked through this many frames
-  radius: 0.1          # nearest-point gate (m); any two observations of a track agree within it (tracks.py)
+  radius: 0.2          # nearest-point gate (m) of training tracks; any two observations agree within it
+  eval_radius: 0.1     # the gate of validation and test tracks: labels 99.5 % right (tracks.py)
   stride: 5            # a new tracking window every `stride` frames
 patch:
   cube_size: 1.6       # edge of the cube (m), the paper's neighbourhood radius

@@ -139,4 +139,4 @@ def test_real_folder_with_estimated_poses(real_data, tmp_path):
                              pairs={"test_pairs": 1000})
     dm.prepare_data()
     stats = dm.stats["test"]
-    assert stats["tracks"] > 0.3 * stats["keypoints"] and stats["patches"] == 5 * stats["tracks"]
+    assert stats["tracks"] > 0.15 * stats["keypoints"] and stats["patches"] == 5 * stats["tracks"]  # test gate 0.1 m

@@ -61,6 +61,14 @@ def test_observations_of_a_track_must_agree_with_each_other():
     assert len(track(scans, np.array([0, 1]), radius=0.2)) == 2
 
 
+def test_evaluation_splits_track_with_the_evaluation_gate():
+    params = TrackParams(radius=0.2, eval_radius=0.1)
+    assert params.split("train").radius == 0.2
+    assert params.split("val").radius == params.split("test").radius == 0.1
+    with pytest.raises(DataError, match="data.tracks.eval_radius=0: must be > 0"):
+        TrackParams(eval_radius=0)
+
+
 def test_moving_object_keypoints_are_dropped():
     rng = np.random.default_rng(4)
     static = rng.uniform([-5, -5, 0], [5, 5, 0.01], (4000, 3))

@@ -60,14 +60,18 @@ class Timer:
         self.cap_s, self.pilot = cap_s, pilot
 
     def __call__(self, run: Callable[[int], object], n: int) -> Cell:
-        """Seconds of `run(n)`, measured, or extrapolated where the pilots predict more than the cap."""
+        """Seconds of `run(n)`, measured (best of 3 where a run takes under a second), or extrapolated
+        where the pilots predict more than the cap."""
         p = self.pilot
         if n > 2 * p:
             small, large = seconds(lambda: run(p)), seconds(lambda: run(2 * p))
             predicted = large + max(large - small, 0.0) * (n - 2 * p) / p
             if predicted > self.cap_s:
                 return Cell(predicted, True)
-        return Cell(seconds(lambda: run(n)))
+        best = seconds(lambda: run(n))
+        for _ in range(2 if best < 1.0 else 0):
+            best = min(best, seconds(lambda: run(n)))
+        return Cell(best)
 
 
 class Methods:
