@@ -1,5 +1,6 @@
 """`PatchPairDataModule`: extraction into the cache in `prepare_data()` (under multi-process DDP in
-`setup()`, every rank extracting its share), memory-mapped pair datasets in `setup()`. Usable from Hydra (`conf/data/*.yaml`) and from plain Python:
+`setup()`, every rank extracting its share), memory-mapped pair datasets in `setup()`. Usable from Hydra
+(`conf/data/*.yaml`) and from plain Python:
 
     dm = PatchPairDataModule(source=functools.partial(SyntheticSequence, frames=20),
                              sequence_arg="seed", sequences={"train": [0, 1], "val": [2], "test": [3]})

@@ -47,7 +47,8 @@ class PartJob:
     def run(self, progress: bool = True) -> None:
         seq = build_sequence(self.source, self.sequence_arg, self.entry)
         split = self.directory.parent.name
-        bar = functools.partial(tqdm, desc=f"extract {split} {seq.name}", unit="window", leave=False) if progress else None
+        bar = (functools.partial(tqdm, desc=f"extract {split} {seq.name}", unit="window", leave=False)
+               if progress else None)
         ex = extract_sequence(seq, self.keypoints, self.tracks, self.patch, progress=bar)
         save_arrays(self.directory, {**encode(ex.patches, self.storage), "track": ex.track, "frame": ex.frame,
                                      "world": ex.world}, {"name": seq.name, "storage": self.storage, **ex.stats})

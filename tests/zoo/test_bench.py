@@ -11,7 +11,8 @@ def bench(tmp_path, *overrides):
 
 
 def test_tables_suite_writes_the_papers_tables_and_marks_extrapolated_cells(tmp_path):
-    res = bench(tmp_path, "suites=[tables]", "tables.radii=[0.4,0.8]", "tables.radius=0.8", "tables.samplings=[3.2,1.6]",
+    res = bench(tmp_path, "suites=[tables]", "tables.radii=[0.4,0.8]", "tables.radius=0.8",
+                "tables.samplings=[3.2,1.6]",
                 "tables.sampling=1.6", "tables.backbones=[densenet]", "tables.heads=[metric,hinge]",
                 "tables.handcrafted=[fpfh]", "tables.match_size=50", "tables.pilot=16", "tables.cap_s=0.2")
     assert res.returncode == 0, res.stderr[-3000:]

@@ -74,7 +74,8 @@ def run(cfg: DictConfig, data: DictConfig) -> tuple[dict[str, float], str]:
     metrics = {"api/describe/keypoints": k, "api/describe/patches_per_s": k / patch_s,
                "api/describe/network_per_s": k / net_s, "api/describe/keypoints_per_s": k / (patch_s + net_s),
                "api/match/factorised_s": fast_s, "api/match/naive_s": naive_s,
-               "api/match/speedup": naive_s / fast_s, "api/match/same_top1": same, "api/match/same_top1_fp32": same_fp32,
+               "api/match/speedup": naive_s / fast_s, "api/match/same_top1": same,
+               "api/match/same_top1_fp32": same_fp32,
                **{f"api/match/{name}_s": s for name, s in others.items()}}
     weights = f"checkpoint `{cfg.ckpt}`" if cfg.ckpt else "untrained weights"
     report = (f"## Descriptor API ({what}, {len(points):,} points; {d.name}, precision {d.precision}, "

@@ -1,6 +1,7 @@
 """The extraction cache at scale: bytes per patch dense and sparse (measured on the `data` config's
-training split, its pair lists included), the cache size that gives for all 22 KITTI odometry sequences, and training items/s
-the DataLoader serves from each storage against the training rate of the default model (same run)."""
+training split, its pair lists included), the cache size that gives for all 22 KITTI odometry sequences,
+and training items/s the DataLoader serves from each storage against the training rate of the default
+model (same run)."""
 from __future__ import annotations
 
 import time
@@ -60,8 +61,9 @@ def run(cfg: DictConfig, data: DictConfig) -> tuple[dict[str, float], str]:
                      for s in ("dense", "sparse"))
     report = (f"## Cache at scale ({dense.name}: {patches:,} training patches from {frames} frames = "
               f"{patches / frames:.0f} per frame; DataLoader with {data.num_workers} workers, batch {data.batch_size})"
-              "\n\n| storage | bytes per patch (with its track, frame, world and pairs) | smaller | full KITTI odometry (GB) | loader items/s | vs training "
-              f"|\n|---|---|---|---|---|---|\n{rows}\n\nKITTI: {KITTI_FRAMES:,} frames at this config's patches and pairs per "
-              f"frame. Training: DenseNet + metric, {training:,.0f} items/s (bf16 where available), measured in this run. "
+              "\n\n| storage | bytes per patch (with its track, frame, world and pairs) | smaller | "
+              "full KITTI odometry (GB) | loader items/s | vs training |\n|---|---|---|---|---|---|\n"
+              f"{rows}\n\nKITTI: {KITTI_FRAMES:,} frames at this config's patches and pairs per frame. Training: "
+              f"DenseNet + metric, {training:,.0f} items/s (bf16 where available), measured in this run. "
               f"Cache: `{Path(dense.cache_root)}`.\n")
     return metrics, report

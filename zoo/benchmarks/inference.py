@@ -126,7 +126,8 @@ def run(cfg: DictConfig, data: DictConfig) -> tuple[dict[str, float], str]:
                         f"inference/{module.name}/share_of_peak": share}
             lines = [f"| {name} | {rate:,.0f} | {rate / rows[max(i - 1, 0)][1]:.2f}x | {rate / base:.2f}x |"
                      for i, (name, rate) in enumerate(rows)]
-            sections.append(f"### {module.name}: {flops / 1e6:.1f} MFLOP per patch; fastest path ({best_step.lstrip('+ ')}) "
+            fastest = best_step.lstrip("+ ")
+            sections.append(f"### {module.name}: {flops / 1e6:.1f} MFLOP per patch; fastest path ({fastest}) "
                             f"{flops * best / 1e9:.0f} GFLOP/s = {100 * share:.0f} % of the {precision} matmul peak\n\n"
                             "| step | descriptors/s | vs step before | vs baseline |\n|---|---|---|---|\n"
                             + "\n".join(lines) + "\n")

@@ -201,15 +201,16 @@ def run(cfg: DictConfig, data: DictConfig) -> tuple[dict[str, float], str]:
     for name in m.names:
         metrics |= {f"tables/iv/{name}/r{r}/ms_per_feature": 1e3 * c.seconds / k for r, c in iv[name].items()}
         metrics |= {f"tables/v/{name}/s{s}/seconds": c.seconds for s, c in v[name].items()}
-        metrics |= {f"tables/match/{name}/scan_s": scans[name].seconds, f"tables/match/{name}/square_s": square[name].seconds}
+        metrics |= {f"tables/match/{name}/scan_s": scans[name].seconds,
+                    f"tables/match/{name}/square_s": square[name].seconds}
     metrics |= {f"tables/v/keypoints/s{s}": c for s, (c, _) in counts.items()}
     whole = ""
     if cfg.sampling in counts:
         count, sampling_s = counts[cfg.sampling]
         totals = {name: Cell(sampling_s) + v[name][cfg.sampling] for name in m.names}
         metrics |= {f"tables/whole_scan/{name}_s": t.seconds for name, t in totals.items()}
-        whole = (f"Whole scan, sampling {cfg.sampling} m, {count:,} keypoints, radius {cfg.radius} m, keypoint sampling "
-                 "included (learned: keypoints + patches + descriptors; handcrafted: keypoints + normals + "
+        whole = (f"Whole scan, sampling {cfg.sampling} m, {count:,} keypoints, radius {cfg.radius} m, keypoint "
+                 "sampling included (learned: keypoints + patches + descriptors; handcrafted: keypoints + normals + "
                  "descriptors): " + ", ".join(f"{name} {t.text(digits=2)} s" for name, t in totals.items()) + ".\n\n")
     match_text = (f"### Matching: seconds of `Descriptor.match` (mutual best match)\n\n| method | {k:,} x {k:,} "
                   f"(sampling {cfg.sampling} m) | {n:,} x {n:,} |\n|---|---|---|\n"
@@ -223,7 +224,8 @@ def run(cfg: DictConfig, data: DictConfig) -> tuple[dict[str, float], str]:
     setting = (f"network batch {d.batch}, precision {d.precision}, {'compiled' if cfg.compile else 'not compiled'}"
                if d else "no learned method")
     report = (f"## Computation time ({what}, {len(points):,} points; {setting}; `*`: extrapolated from the first "
-              f"{cfg.pilot} and {2 * cfg.pilot} keypoints past the {cfg.cap_s:g} s cap)\n\n" + iv_text + "\n" + v_text + "\n" + whole + match_text
+              f"{cfg.pilot} and {2 * cfg.pilot} keypoints past the {cfg.cap_s:g} s cap)\n\n"
+              + "\n".join([iv_text, v_text, whole + match_text])
               + "\nMatching uses random descriptors of each method's size (its time depends on the counts and the "
               "size only).\n\n![timing](tables.png)\n")
     return metrics, report
