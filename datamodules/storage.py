@@ -1,7 +1,7 @@
 """How a cache part stores its patches: `dense` (one (P, 2, R, R) uint8 array) or `sparse` (only the
 occupied voxels: a patch is mostly empty, code 0 in both channels, so storing each occupied voxel's
-position and two codes takes ~6x less disk at the default settings). Both are memory-mapped and read
-by row, so a training process never loads a split whole.
+position and two codes takes ~5x less disk at the default settings; `zoo.bench` suite `cache`). Both are
+memory-mapped and read by row, so a training process never loads a split whole.
 
 Sparse arrays of a part: `voxel_start` (P+1,) int64 row offsets, `voxel_index` (V,) uint16 positions in
 the R x R grid, `voxel_codes` (V, 2) uint8 depth and intensity codes.

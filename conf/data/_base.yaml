@@ -8,7 +8,7 @@ batch_size: 32        # training items (each a positive and a negative pair)
 eval_batch_size: 256  # validation / test pairs
 num_workers: 2         # DataLoader worker processes
 extract_workers: null  # processes extracting sequences at once; null: the cores (shared by a node's DDP ranks)
-storage: sparse        # cache patches as their occupied voxels (~6x smaller) or dense (datamodules/storage.py)
+storage: sparse        # cache patches as their occupied voxels (~5x smaller) or dense (datamodules/storage.py)
 keypoints:
   radius: 1.0          # uniform-sampling leaf (m)
   min_points: 100      # drop keypoints whose cube holds fewer points
