@@ -3,10 +3,6 @@ and `match` of N x M keypoints — the metric head's factorised all-pairs scores
 call on every concatenated pair (the baseline, same run, same precision), hinge and FPFH beside them."""
 from __future__ import annotations
 
-import time
-from collections.abc import Callable
-from typing import TypeVar
-
 import numpy as np
 import torch
 from omegaconf import DictConfig
@@ -14,12 +10,10 @@ from omegaconf import DictConfig
 from datamodules.keypoints import uniform_sample
 from zoo.api import Descriptor, Features
 from zoo.benchmarks.patches import _scan
+from zoo.benchmarks.timing import timed
 from zoo.checkpoints import default_data_info
 from zoo.learned import LearnedDescriptor
 from zoo.module import DescriptorModule
-
-T = TypeVar("T")
-
 
 def untrained(backbone: str, head: str, **options) -> LearnedDescriptor:
     """An untrained model with the default data description (speed does not depend on the weights);
@@ -27,16 +21,6 @@ def untrained(backbone: str, head: str, **options) -> LearnedDescriptor:
     torch.manual_seed(0)
     module = DescriptorModule({"name": backbone}, {"name": head}, data=default_data_info())
     return LearnedDescriptor(module, f"{backbone}+{head}", **options)
-
-
-def _seconds(fn: Callable[[], T], repeats: int = 1) -> tuple[float, T]:
-    """Median seconds of `repeats` calls, and the last call's result."""
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        result = fn()
-        times.append(time.perf_counter() - start)
-    return float(np.median(times)), result
 
 
 def naive_top1(d: LearnedDescriptor, a: torch.Tensor, b: torch.Tensor, block: int = 65536) -> torch.Tensor:
@@ -53,15 +37,15 @@ def run(cfg: DictConfig, data: DictConfig) -> tuple[dict[str, float], str]:
     keys = keys[np.random.default_rng(0).choice(len(keys), min(cfg.keypoints, len(keys)), replace=False)]
     d = Descriptor.load(cfg.ckpt) if cfg.ckpt else untrained(cfg.backbone, cfg.head)
     d.describe((points, intensity), keys[:64])  # JIT and oneDNN warm-up
-    patch_s, codes = _seconds(lambda: d.patches(points, intensity, keys), cfg.repeats)
-    net_s, descriptors = _seconds(lambda: d.embed_codes(codes), cfg.repeats)  # = describe(scan, keys), timed apart
+    patch_s, codes = timed(lambda: d.patches(points, intensity, keys), cfg.repeats)
+    net_s, descriptors = timed(lambda: d.embed_codes(codes), cfg.repeats)  # = describe(scan, keys), timed apart
     n = cfg.match_size
     fa = Features(keys[:n], descriptors[:n], d.identity)
     fb = Features(keys[-n:], descriptors[-n:], d.identity)
     d.match(Features(fa.keypoints[:8], fa.descriptors[:8], d.identity), fb)
-    fast_s, fast = _seconds(lambda: d.match(fa, fb, mutual=False))
+    fast_s, fast = timed(lambda: d.match(fa, fb, mutual=False))
     a, b = torch.from_numpy(fa.descriptors), torch.from_numpy(fb.descriptors)
-    naive_s, naive = _seconds(lambda: naive_top1(d, a, b))
+    naive_s, naive = timed(lambda: naive_top1(d, a, b))
     same = float((naive.numpy() == fast.b).mean())
     exact = LearnedDescriptor(d.module, d.identity, precision="fp32")  # the same weights in fp32
     same_fp32 = float((naive_top1(exact, a, b).numpy() == exact.match(fa, fb, mutual=False).b).mean())
@@ -69,7 +53,7 @@ def run(cfg: DictConfig, data: DictConfig) -> tuple[dict[str, float], str]:
     for name, other in (("hinge", untrained(cfg.backbone, "hinge")), ("FPFH", Descriptor.handcrafted("fpfh"))):
         g = other.describe((points, intensity), np.r_[fa.keypoints, fb.keypoints])
         ga, gb = (Features(g.keypoints[s], g.descriptors[s], g.method) for s in (slice(0, n), slice(n, None)))
-        others[name] = _seconds(lambda: other.match(ga, gb))[0]
+        others[name] = timed(lambda: other.match(ga, gb))[0]
     k = len(keys)
     metrics = {"api/describe/keypoints": k, "api/describe/patches_per_s": k / patch_s,
                "api/describe/network_per_s": k / net_s, "api/describe/keypoints_per_s": k / (patch_s + net_s),

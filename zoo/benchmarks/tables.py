@@ -13,7 +13,6 @@ head models (speed does not depend on the weights).
 """
 from __future__ import annotations
 
-import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -23,10 +22,11 @@ from omegaconf import DictConfig
 
 from datamodules.errors import DataError
 from datamodules.keypoints import uniform_sample
-from datamodules.patches import PatchExtractor, PatchParams
+from datamodules.patches import PatchExtractor
 from zoo.api import Descriptor, Features
 from zoo.benchmarks.api import untrained
 from zoo.benchmarks.patches import _scan
+from zoo.benchmarks.timing import timed
 from zoo.handcrafted.neighbourhoods import normals
 from zoo.learned import LearnedDescriptor
 from zoo.plots import timing_figure
@@ -46,12 +46,6 @@ class Cell:
         return f"{self.seconds * scale:.{digits}f}{'*' if self.extrapolated else ''}"
 
 
-def seconds(fn: Callable[[], object]) -> float:
-    start = time.perf_counter()
-    fn()
-    return time.perf_counter() - start
-
-
 class Timer:
     """Times work on the first n of a set of keypoints; past the cap, a line through pilots of p and 2p
     keypoints (which keeps fixed costs, such as building a search tree, out of the slope)."""
@@ -64,13 +58,13 @@ class Timer:
         where the pilots predict more than the cap."""
         p = self.pilot
         if n > 2 * p:
-            small, large = seconds(lambda: run(p)), seconds(lambda: run(2 * p))
+            small, large = timed(lambda: run(p))[0], timed(lambda: run(2 * p))[0]
             predicted = large + max(large - small, 0.0) * (n - 2 * p) / p
             if predicted > self.cap_s:
                 return Cell(predicted, True)
-        best = seconds(lambda: run(n))
+        best = timed(lambda: run(n))[0]
         for _ in range(2 if best < 1.0 else 0):
-            best = min(best, seconds(lambda: run(n)))
+            best = min(best, timed(lambda: run(n))[0])
         return Cell(best)
 
 
@@ -90,7 +84,7 @@ class Methods:
                     d = untrained(backbone, head, compile=cfg.compile)
                     self.learned[d.name] = d
         self.handcrafted = list(cfg.handcrafted)
-        self.normals_s = seconds(lambda: normals(points))
+        self.normals_s = timed(lambda: normals(points))[0]
         for name in self.handcrafted:  # compile the descriptors' kernels before timing them
             Descriptor.handcrafted(name, radius=0.5).describe((points[:3000], intensity[:3000]), points[:4])
         for d in self.learned.values():
@@ -102,9 +96,8 @@ class Methods:
 
     def patches(self, d: LearnedDescriptor, keys: np.ndarray, cube: float) -> tuple[Cell, np.ndarray]:
         params = replace(d.patch, cube_size=cube)
-        start = time.perf_counter()
-        codes = PatchExtractor(self.points, self.intensity, params).patches(keys)[0]
-        return Cell(time.perf_counter() - start), codes
+        s, codes = timed(lambda: PatchExtractor(self.points, self.intensity, params).patches(keys)[0])
+        return Cell(s), codes
 
     def network(self, d: LearnedDescriptor, codes: np.ndarray) -> Cell:
         return self.timer(lambda k: d.embed_codes(codes[:k]), len(codes))
@@ -128,9 +121,8 @@ class Methods:
 
 def sample(points: np.ndarray, radius: float) -> tuple[np.ndarray, float]:
     """Uniformly sampled keypoints (K, 3) and the seconds sampling took."""
-    start = time.perf_counter()
-    keys = points[uniform_sample(points, radius)].astype(np.float64)
-    return keys, time.perf_counter() - start
+    s, keys = timed(lambda: points[uniform_sample(points, radius)].astype(np.float64))
+    return keys, s
 
 
 def table_iv(m: Methods, cfg: DictConfig, keys: np.ndarray) -> tuple[dict[str, dict[float, Cell]], str]:
