@@ -1,4 +1,4 @@
-# python -m zoo.bench suites=[simulator,icp,patches,models,handcrafted,api,inference,tables,cache]
+# python -m zoo.bench suites=[simulator,icp,patches,models,handcrafted,api,inference,tables,cache,realism]
 defaults:
   - _self_
   - sensor: hdl64e
@@ -6,7 +6,7 @@ defaults:
   - paths: default
   - hydra: default
 
-suites: [simulator, icp, patches, models, handcrafted, api, inference, tables, cache]
+suites: [simulator, icp, patches, models, handcrafted, api, inference, tables, cache, realism]
 simulator:
   frames: 30
   seed: 0
@@ -14,9 +14,9 @@ icp:
   frames: 20
   seed: 0
   methods: [point_to_plane, gicp]
-  # A real recording without poses (skipped where absent): overlap of frame t and t+gap after ICP.
+  window: 4   # refined over this many frames vs chained; errors and overlap across it
+  # A real recording without poses (skipped where absent): overlap of frame t and t+window after ICP.
   real_root: ${paths.root_dir}/../shared/data/real/hdl64e_drive_pcd
-  gap: 4
   radius: 0.2
 patches:
   # A real 120k-point HDL-64E frame (a simulated one where absent), ~10k uniformly sampled keypoints.
@@ -79,3 +79,13 @@ cache:
   # Bytes per patch dense vs sparse on `data`'s training split, the full-KITTI cache size, loader vs training rate.
   batches: 200      # DataLoader batches timed per storage
   train_steps: 10   # training steps timed (DenseNet + metric)
+realism:
+  # Simulated vs real statistics (skipped where the recording is absent); variants override data.source.
+  real_root: ${paths.root_dir}/../shared/data/real/hdl64e_drive_pcd
+  sensor: ${sensor.name}
+  frames: 10
+  seed: 0
+  out_dir: ${paths.output_dir}
+  variants:
+    plain: {motion_distortion: false, scene: {foliage_scatter: 0.0}}
+    default: {}

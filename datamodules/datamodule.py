@@ -24,6 +24,7 @@ import lightning as L
 import numpy as np
 from torch.utils.data import DataLoader
 
+from datamodules.augment import AugmentParams
 from datamodules.cache import DEFAULT_CACHE, clear_temporaries, config_hash, load_arrays, save_arrays, write_json
 from datamodules.datasets import FixedPairs, PatchStore, TrainPairs
 from datamodules.errors import DataError
@@ -47,9 +48,10 @@ class PatchPairDataModule(L.LightningDataModule):
                  patch: dict | None = None, pairs: dict | None = None,
                  channels: tuple[str, ...] | list[str] = CHANNELS, cache_dir: str | Path | None = None,
                  batch_size: int = 32, eval_batch_size: int = 256, num_workers: int = 2, name: str = "data",
-                 extract_workers: int | None = None, storage: str = "sparse", **info):
+                 extract_workers: int | None = None, storage: str = "sparse", augment: dict | None = None, **info):
         """`extract_workers`: processes extracting sequences at once (None: the cores, shared by the DDP
         processes of a node); `storage`: how the cache stores patches (`datamodules.storage`);
+        `augment`: training-time augmentation (`datamodules.augment`, not part of the cache);
         `info`: descriptive keys of the data config (root, poses, layout), kept for reports."""
         super().__init__()
         self.source, self.sequence_arg, self.name, self.info = source, sequence_arg, name, info
@@ -58,6 +60,7 @@ class PatchPairDataModule(L.LightningDataModule):
         self.tracks = TrackParams(**(tracks or {}))
         self.patch = PatchParams(**(patch or {}))
         self.pairs = PairParams(**(pairs or {}))
+        self.augment = AugmentParams(**(augment or {}))
         self.channels = tuple(channels)
         if not self.channels or any(c not in CHANNELS for c in self.channels):
             raise DataError(f"data.channels={list(self.channels)}: choose one or both of {list(CHANNELS)}")
@@ -272,7 +275,8 @@ class PatchPairDataModule(L.LightningDataModule):
             if self.stats.get(split, {}).get("tracks", 0) == 0:
                 continue
             store, arrays = self.store(split), self.pair_arrays(split)
-            self.datasets[split] = (TrainPairs(store, arrays["positives"], arrays["negatives"]) if split == "train"
+            self.datasets[split] = (TrainPairs(store, arrays["positives"], arrays["negatives"], self.augment,
+                                               self.patch.cube_size) if split == "train"
                                     else FixedPairs(store, arrays["pairs"], arrays["labels"]))
 
     def _loader(self, split: str, shuffle: bool) -> DataLoader:

@@ -8,6 +8,7 @@ import numpy as np
 import torch
 from torch.utils.data import Dataset
 
+from datamodules.augment import AugmentParams, augment
 from datamodules.patches import decode
 from datamodules.storage import PartPatches
 
@@ -52,20 +53,32 @@ class PatchStore:
 
 class TrainPairs(Dataset):
     """Item n: negative pair n and positive pair n // neg_per_pos — every batch is balanced, and an
-    epoch is one pass over the negatives. Returns (a, b, label) with a, b (2, C, R, R), label [1, 0]."""
+    epoch is one pass over the negatives. Returns (a, b, label) with a, b (2, C, R, R), label [1, 0];
+    each patch augmented on its own where `augment` is active (`datamodules.augment`)."""
 
-    def __init__(self, store: PatchStore, positives: np.ndarray, negatives: np.ndarray):
+    def __init__(self, store: PatchStore, positives: np.ndarray, negatives: np.ndarray,
+                 augment: AugmentParams = AugmentParams(), cube_size: float = 1.6):
         self.store, self.positives, self.negatives = store, positives, negatives
         self.ratio = max(1, len(negatives) // max(1, len(positives)))
+        self.augment, self.cube_size = augment, cube_size
 
     def __len__(self) -> int:
         return len(self.negatives)
 
     def __getitem__(self, n: int):
-        pos = self.positives[min(n // self.ratio, len(self.positives) - 1)]
+        return self.__getitems__([n])[0]
+
+    def __getitems__(self, items: list[int]) -> list[tuple[torch.Tensor, torch.Tensor, torch.Tensor]]:
+        """A DataLoader batch at once: one store read and one augmentation for all its patches."""
+        n = np.asarray(items, np.int64)
+        pos = self.positives[np.minimum(n // self.ratio, len(self.positives) - 1)]
         neg = self.negatives[n]
-        patches = self.store[np.array([pos[0], neg[0], pos[1], neg[1]])]
-        return patches[:2], patches[2:], torch.tensor([1, 0])
+        patches = self.store[np.stack([pos[:, 0], neg[:, 0], pos[:, 1], neg[:, 1]], 1).ravel()]
+        if self.augment.active:
+            patches = augment(patches, self.store.channels, self.augment, self.cube_size)
+        patches = patches.view(len(n), 4, *patches.shape[1:])
+        label = torch.tensor([1, 0])
+        return [(p[:2], p[2:], label) for p in patches]
 
 
 class FixedPairs(Dataset):

@@ -45,6 +45,9 @@ def check_choices(values, choices, key: str) -> None:
 def evaluation_data(cfg: DictConfig) -> PatchPairDataModule:
     """The DataModule of a data config for evaluation; a folder (one sequence split by spans for training)
     is evaluated whole."""
+    if "parts" in cfg:
+        raise DataError(f"data={cfg.get('name')} mixes several sources and is for training; evaluate on one: "
+                        "data=synthetic|folder|kitti with its settings")
     if cfg.get("name") == "folder":
         with open_dict(cfg):
             cfg.sequences = {"train": [], "val": [], "test": [cfg.root]}

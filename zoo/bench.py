@@ -1,4 +1,4 @@
-"""`python -m zoo.bench [suites=[simulator,icp,patches,models,handcrafted,api,inference,tables,cache]]`: the
+"""`python -m zoo.bench [suites=[simulator,icp,patches,models,handcrafted,api,inference,tables,cache,realism]]`: the
 project's benchmarks, figures as ratios to a baseline measured in the same run; writes metrics.json and report.md."""
 from __future__ import annotations
 
@@ -11,11 +11,11 @@ from omegaconf import DictConfig
 
 from datamodules.configs import CONFIG_DIR
 from zoo.app import check_choices, clean_errors, write_outputs
-from zoo.benchmarks import api, cache, handcrafted, icp, inference, models, patches, simulator, tables
+from zoo.benchmarks import api, cache, handcrafted, icp, inference, models, patches, realism, simulator, tables
 
 SUITES = {"simulator": simulator.run, "icp": icp.run, "patches": patches.run, "models": models.run,
           "handcrafted": handcrafted.run, "api": api.run, "inference": inference.run,
-          "tables": tables.run, "cache": cache.run}
+          "tables": tables.run, "cache": cache.run, "realism": realism.run}
 
 
 def cpu_model() -> str:

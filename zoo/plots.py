@@ -50,6 +50,26 @@ def roc_figure(curves: dict[str, tuple[np.ndarray, np.ndarray]], fpr95: dict[str
     return fig
 
 
+def realism_figure(stats: dict[str, dict[str, np.ndarray]], bins: dict[str, np.ndarray]) -> plt.Figure:
+    """Normalised histograms of each statistic (one panel each) and the share of points per ring, one
+    line per set of scans."""
+    fig, axes = plt.subplots(1, len(bins) + 1, figsize=(4 * (len(bins) + 1), 3.4))
+    for ax, (stat, edges) in zip(axes, bins.items()):
+        for name, s in stats.items():
+            counts = np.histogram(np.clip(s[stat], edges[0], edges[-1]), edges)[0]
+            ax.stairs(counts / max(counts.sum(), 1), edges, label=name)
+        ax.set_xlabel(stat.replace("_", " "))
+        if stat == "cube_points":
+            ax.set_xscale("log")
+    for name, s in stats.items():
+        axes[-1].plot(s["ring_points"] / s["ring_points"].sum(), label=name)
+    axes[-1].set_xlabel("ring (top to bottom)")
+    axes[0].set_ylabel("share")
+    axes[-1].legend(fontsize=7)
+    fig.tight_layout()
+    return fig
+
+
 def alignment_figure(a: np.ndarray, b: np.ndarray, aligned: np.ndarray | None, src: np.ndarray, dst: np.ndarray,
                      inliers: np.ndarray, title: str = "", max_lines: int = 150) -> plt.Figure:
     """An object of scans a and b (sensor frames): before, as seen, with correspondences `src` -> `dst`

@@ -4,7 +4,8 @@ Writes into the run directory `poses.txt` (the poses used for the first sequence
 where the splits are spans of one folder: KITTI rows in the sensor frame relative to its first frame,
 ICP estimates where the source had none, to pass back as `data.poses=`), `metrics.json`, `report.md`
 and `pairs.png` (sample positive and negative patch pairs, both channels), and prints the raw-patch L2
-baseline FPR95 on the test pairs: what a learned descriptor must beat.
+baseline FPR95 on the test pairs: what a learned descriptor must beat. With `data=mix`, each part
+writes these into a folder of the run named for the part.
 """
 from __future__ import annotations
 
@@ -18,6 +19,7 @@ from omegaconf import DictConfig
 
 from datamodules.configs import CONFIG_DIR
 from datamodules.datamodule import SPLITS, PatchPairDataModule
+from datamodules.mix import MixDataModule
 from datamodules.scans.poses import relative_to_first, write_poses
 from datamodules.scans.span import FrameSpan
 from zoo.app import clean_errors, write_outputs
@@ -48,9 +50,18 @@ def sample_figure(dm: PatchPairDataModule, split: str, count: int, path: Path) -
 @hydra.main(config_path=str(CONFIG_DIR), config_name="prepare", version_base="1.3")
 @clean_errors
 def main(cfg: DictConfig) -> None:
-    dm: PatchPairDataModule = instantiate(cfg.data)
-    dm.prepare_data()
+    dm = instantiate(cfg.data)
     run_dir = Path(cfg.paths.output_dir)
+    if isinstance(dm, MixDataModule):  # each part on its own, into a folder of the run named for it
+        for key, part in dm.parts.items():
+            prepare(part, run_dir / key, cfg.sample_pairs)
+    else:
+        prepare(dm, run_dir, cfg.sample_pairs)
+
+
+def prepare(dm: PatchPairDataModule, run_dir: Path, sample_pairs: int) -> None:
+    """Extract `dm` and write its outputs into `run_dir`."""
+    dm.prepare_data()
     run_dir.mkdir(parents=True, exist_ok=True)
     first = next(dm.build(split)[0] for split in SPLITS if dm.sequences[split])
     whole = first.base if isinstance(first, FrameSpan) else first
@@ -78,7 +89,7 @@ def main(cfg: DictConfig) -> None:
             metrics[f"{split}/raw_l2_fpr95"] = raw_l2_fpr95(dm, split)
             fpr95 = 100 * metrics[f"{split}/raw_l2_fpr95"]
             report.append(f"\nraw-patch L2 baseline on the {split} pairs: FPR95 = {fpr95:.2f} %")
-            sample_figure(dm, split, cfg.sample_pairs, run_dir / "pairs.png")
+            sample_figure(dm, split, sample_pairs, run_dir / "pairs.png")
             report.append(f"\n![sample {split} pairs](pairs.png)")
             break
     write_outputs(run_dir, metrics, "\n".join(report) + "\n")

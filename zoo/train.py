@@ -19,6 +19,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from datamodules.configs import CONFIG_DIR
 from datamodules.datamodule import PatchPairDataModule
+from datamodules.mix import MixDataModule
 from zoo.app import clean_errors, write_outputs
 from zoo.checkpoints import check_resume
 from zoo.module import DescriptorModule
@@ -40,7 +41,7 @@ def train(cfg: DictConfig) -> dict[str, float]:
     """Fit and test as configured; returns the metrics written to metrics.json."""
     L.seed_everything(cfg.seed, workers=True)
     run_dir = Path(cfg.paths.output_dir)
-    dm: PatchPairDataModule = instantiate(cfg.data)
+    dm: PatchPairDataModule | MixDataModule = instantiate(cfg.data)
     module = build_module(cfg, dm.in_channels, list(dm.channels), dm.model_data(cfg.sensor.name))
     if cfg.ckpt_path:
         check_resume(cfg.ckpt_path, module)
@@ -69,7 +70,7 @@ def train(cfg: DictConfig) -> dict[str, float]:
     return metrics
 
 
-def report(cfg: DictConfig, dm: PatchPairDataModule, metrics: dict[str, float]) -> str:
+def report(cfg: DictConfig, dm: PatchPairDataModule | MixDataModule, metrics: dict[str, float]) -> str:
     rows = "\n".join(f"| {k} | {v:.4g} |" for k, v in metrics.items())
     test = (f"test FPR95 {100 * metrics['test/fpr95']:.2f} %, AUC {metrics['test/auc']:.4f}\n\n![ROC](roc.png)\n"
             if "test/fpr95" in metrics else "no test run\n")

@@ -22,6 +22,11 @@ patch:
   resolution: 64
   frame: view          # view | sensor
   grid_factor: 1.0     # pre-aggregation cells per patch voxel and axis (finer = closer to exact); 0 = exact
+augment:               # training patches only, at load time (datamodules/augment.py); all 0 = off
+  dropout: 0.3         # up to this share of occupied voxels emptied
+  range_noise: 0.02    # depth noise std (m)
+  intensity_gain: 0.2  # intensities scaled by a gain in [1 - g, 1 + g]
+  jitter: 0.05         # keypoint moved by up to this (m) along each patch axis
 pairs:
   neg_per_pos: 6
   negative_min_distance: 2.0

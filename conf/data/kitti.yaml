@@ -10,9 +10,10 @@ layout: auto
 source:
   _target_: datamodules.scans.kitti.KittiSequence
   _partial_: true
-  root: ${data.root}
-  layout: ${data.layout}
+  root: ${..root}
+  layout: ${..layout}
   sensor: ${sensor.name}
+  deskew: false   # undo the motion within each raw sweep (datamodules/scans/sweep.py)
 sequence_arg: sequence
 sequences:
   train: [0, 1, 2, 3, 4, 5, 6, 7, 8]

@@ -11,6 +11,7 @@ source:
   _convert_: all
   frames: 20
   rate_hz: 10.0
+  motion_distortion: false   # fire each column from the pose at its time in the sweep (raw, not de-skewed)
   scene:
     road_half_width: [3.5, 7.0]
     sidewalk_width: [2.0, 5.0]
@@ -22,6 +23,7 @@ source:
     light_spacing: [20.0, 35.0]
     moving_cars: 2
     margin: 60.0
+    foliage_scatter: 0.0     # mean depth (m) returns penetrate tree crowns (bushes: half)
   trajectory:
     speed: [6.0, 10.0]
     weave: [0.0, 0.5]

@@ -2,13 +2,15 @@
 
 The poses file holds KITTI 12-number rows in the sensor frame: the pose of each frame in the first
 one's frame. Without one, poses come from chained scan-to-scan ICP and are saved under `cache_dir`, keyed
-by the frame files and the ICP settings, so they are computed once.
+by the frame files and the ICP settings, so they are computed once. With `deskew`, every frame is
+de-skewed with the motion between its pose and the next (`datamodules.scans.sweep`; poses come from the
+raw frames); leave it off for recordings that are de-skewed already.
 """
 from __future__ import annotations
 
 import hashlib
 import json
-from dataclasses import asdict
+from dataclasses import asdict, replace
 from pathlib import Path
 
 import numpy as np
@@ -20,17 +22,18 @@ from datamodules.scans.io import read_frame
 from datamodules.scans.poses import read_poses, relative_to_first, write_poses
 from datamodules.scans.scan import Scan, make_scan
 from datamodules.scans.sequence import ScanSequence
+from datamodules.scans.sweep import deskew
 
 
 class FolderSequence(ScanSequence):
     """All frames of one directory as one sequence."""
 
     def __init__(self, root: str | Path, poses: str | Path | None = None, sensor: str = "unknown",
-                 icp: IcpParams | dict | None = None, cache_dir: str | Path | None = None):
+                 icp: IcpParams | dict | None = None, cache_dir: str | Path | None = None, deskew: bool = False):
         self.root = Path(root)
         self.files = frame_files(self.root)
         self.name = self.root.name
-        self.sensor = sensor
+        self.sensor, self.deskew = sensor, deskew
         self.icp = icp if isinstance(icp, IcpParams) else IcpParams(**(icp or {}))
         self.cache_dir = Path(cache_dir) if cache_dir else DEFAULT_CACHE
         self.poses_file = Path(poses) if poses else None
@@ -70,9 +73,10 @@ class FolderSequence(ScanSequence):
 
     def __getitem__(self, index: int) -> Scan:
         index = self._check_index(index)
-        return self.load(index, self.poses[index])
+        scan = self.load(index, self.poses[index])
+        return replace(scan, points=deskew(scan.points, self.sweep_motion(index))) if self.deskew else scan
 
     def load(self, index: int, pose: np.ndarray) -> Scan:
-        """Frame `index` with the given pose (used before poses are known)."""
+        """Frame `index` as recorded, with the given pose (used before poses are known)."""
         points, intensity = read_frame(self.files[index])
         return make_scan(points, intensity, pose, self.sensor, str(self.files[index]))

@@ -3,9 +3,17 @@
 Each frame is voxel-downsampled, normals are estimated, and frame t is registered to frame t-1 coarse to
 fine, starting from the previous motion (constant velocity). `method` is `point_to_plane` (with a Tukey
 robust kernel, so moving objects weigh little) or `gicp` (Open3D's generalized ICP).
+
+Chained motions drift: the error of frame t+k relative to frame t grows with k, and a tracking window
+spans 4 motions. With `window` > 1, frame t is also registered to frames t-2 .. t-window (starting from
+the chained estimate), and the poses are optimised jointly over all these edges in Open3D pose graphs of
+`block` frames (dense solver: blocks keep it small), each block starting at the refined last pose of
+the one before. Edges beyond t-1 are loop closures that the optimiser may prune where they disagree.
+This costs `window` registrations per frame instead of one (measured in `zoo.bench suites=[icp]`).
 """
 from __future__ import annotations
 
+from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -26,12 +34,17 @@ class IcpParams:
     voxel: float = 0.2
     max_distances: tuple[float, ...] = (1.0, 0.4)
     iterations: int = 50
+    window: int = 4
+    block: int = 50
 
     def __post_init__(self) -> None:
         if self.method not in ("point_to_plane", "gicp"):
             raise DataError(f"data.icp.method={self.method!r}: use point_to_plane or gicp")
         if self.voxel <= 0 or not self.max_distances or min(self.max_distances) <= 0:
             raise DataError("data.icp.voxel and data.icp.max_distances must be positive")
+        if self.window < 1 or self.block < 2:
+            raise DataError(f"data.icp.window={self.window}, block={self.block}: window must be >= 1 "
+                            "(1 = chained only), block >= 2")
 
 
 def _prepare(points: np.ndarray, params: IcpParams) -> o3d.geometry.PointCloud:
@@ -60,23 +73,54 @@ def register(source: o3d.geometry.PointCloud, target: o3d.geometry.PointCloud, i
 
 def chain_poses(load_points: Callable[[int], np.ndarray], count: int, params: IcpParams,
                 desc: str = "ICP poses") -> np.ndarray:
-    """(count, 4, 4) poses of each frame in the first frame's frame, by chained scan-to-scan ICP."""
+    """(count, 4, 4) poses of each frame in the first frame's frame: chained scan-to-scan ICP, refined
+    over `params.window` frames (module docstring). Holds `window` prepared frames at a time."""
     poses = np.tile(np.eye(4), (count, 1, 1))
     motion = np.eye(4)
-    previous = _prepare(load_points(0), params)
-    for i in tqdm(range(1, count), desc=desc, unit="frame"):
+    recent: deque[tuple[int, o3d.geometry.PointCloud]] = deque(maxlen=params.window)
+    edges = []  # (source, target, transform source -> target, information)
+    for i in tqdm(range(count), desc=desc, unit="frame"):
         current = _prepare(load_points(i), params)
-        motion = register(current, previous, motion, params)
-        poses[i] = poses[i - 1] @ motion
-        previous = current
-    return poses
+        for j, cloud in reversed(recent):  # i-1 first: it sets the chained pose the others start from
+            init = motion if j == i - 1 else np.linalg.inv(poses[j]) @ poses[i]
+            transform = register(current, cloud, init, params)
+            if j == i - 1:
+                motion, poses[i] = transform, poses[j] @ transform
+            if params.window > 1:
+                info = reg.get_information_matrix_from_point_clouds(current, cloud, params.max_distances[-1],
+                                                                    transform)
+                edges.append((i, j, transform, info))
+        recent.append((i, current))
+    return refine_poses(poses, edges, params) if params.window > 1 else poses
 
 
-def motion_errors(estimated: Sequence[np.ndarray], exact: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-    """Per consecutive-frame motion: translation error (m) and rotation error (deg) of `estimated`."""
+def refine_poses(poses: np.ndarray, edges: list, params: IcpParams) -> np.ndarray:
+    """`poses` optimised over the registration `edges`, block by block (Open3D pose graphs)."""
+    out = poses.copy()
+    option = reg.GlobalOptimizationOption(max_correspondence_distance=params.max_distances[-1],
+                                          edge_prune_threshold=0.25, reference_node=0)
+    for start in range(0, len(poses) - 1, params.block):
+        stop = min(len(poses), start + params.block + 1)
+        graph = reg.PoseGraph()
+        base = out[start] @ np.linalg.inv(poses[start])  # the block continues from its refined first pose
+        for k in range(start, stop):
+            graph.nodes.append(reg.PoseGraphNode(base @ poses[k]))
+        for i, j, transform, info in edges:
+            if start <= j < i < stop:
+                graph.edges.append(reg.PoseGraphEdge(i - start, j - start, transform, info, uncertain=i - j > 1))
+        with o3d.utility.VerbosityContextManager(o3d.utility.VerbosityLevel.Error):
+            reg.global_optimization(graph, reg.GlobalOptimizationLevenbergMarquardt(),
+                                    reg.GlobalOptimizationConvergenceCriteria(), option)
+        out[start:stop] = np.stack([np.asarray(node.pose) for node in graph.nodes])
+    return out
+
+
+def motion_errors(estimated: Sequence[np.ndarray], exact: Sequence[np.ndarray], gap: int = 1
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """Per motion from frame t to t+gap: translation error (m) and rotation error (deg) of `estimated`."""
     est, ref = np.asarray(estimated), np.asarray(exact)
-    d_est = np.linalg.inv(est[:-1]) @ est[1:]
-    d_ref = np.linalg.inv(ref[:-1]) @ ref[1:]
+    d_est = np.linalg.inv(est[:-gap]) @ est[gap:]
+    d_ref = np.linalg.inv(ref[:-gap]) @ ref[gap:]
     delta = np.linalg.inv(d_ref) @ d_est
     trans = np.linalg.norm(delta[:, :3, 3], axis=1)
     cos = np.clip((np.trace(delta[:, :3, :3], axis1=1, axis2=2) - 1) / 2, -1.0, 1.0)

@@ -18,13 +18,16 @@ from datamodules.scans.poses import (calib_transform, camera_to_sensor, oxts_to_
                                      read_poses, relative_to_first, sensor_to_camera, write_poses)
 from datamodules.scans.scan import Scan, make_scan
 from datamodules.scans.sequence import ScanSequence
+from datamodules.scans.sweep import deskew
 
 
 class KittiSequence(ScanSequence):
     """One KITTI sequence; `layout` is `odometry`, `tracking` or `auto` (detected from the folders)."""
 
-    def __init__(self, root: str | Path, sequence: str | int, layout: str = "auto", sensor: str = "hdl64e"):
-        self.root = Path(root)
+    def __init__(self, root: str | Path, sequence: str | int, layout: str = "auto", sensor: str = "hdl64e",
+                 deskew: bool = False):
+        """`deskew`: de-skew every frame with its motion to the next (`datamodules.scans.sweep`)."""
+        self.root, self.deskew = Path(root), deskew
         if not self.root.is_dir():
             raise DataError(f"{self.root}: no such directory (data.root); point it at a KITTI dataset")
         self.layout = _detect_layout(self.root) if layout == "auto" else layout
@@ -48,6 +51,8 @@ class KittiSequence(ScanSequence):
     def __getitem__(self, index: int) -> Scan:
         index = self._check_index(index)
         points, intensity = read_bin(self.files[index])
+        if self.deskew:
+            points = deskew(points, self.sweep_motion(index))
         return make_scan(points, intensity, self._poses[index], self.sensor, str(self.files[index]))
 
 

@@ -29,6 +29,13 @@ class ScanSequence(ABC):
     def __iter__(self) -> Iterator[Scan]:
         return (self[i] for i in range(len(self)))
 
+    def sweep_motion(self, index: int) -> np.ndarray:
+        """(4, 4) the sensor's motion over one frame period at frame `index`: the next frame's pose in
+        this frame's sensor frame (the previous frame's motion for the last frame)."""
+        poses, i = self.poses, self._check_index(index)
+        a, b = (i, i + 1) if i + 1 < len(poses) else (max(i - 1, 0), i)
+        return np.linalg.inv(poses[a]) @ poses[b]
+
     def _check_index(self, index: int) -> int:
         if not -len(self) <= index < len(self):
             raise IndexError(f"{self.name}: frame {index} out of range ({len(self)} frames)")

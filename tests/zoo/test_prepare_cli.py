@@ -54,3 +54,22 @@ def test_bad_value_on_the_command_line(tmp_path):
     assert res.returncode == 2
     assert res.stderr.strip().splitlines()[-1].startswith("error: data.patch.cube_size=-1")
     assert "Traceback" not in res.stderr
+
+
+def test_prepare_a_mix_reports_each_part_and_eval_refuses_it(tmp_path):
+    part = ["source.frames=5", "sequences.train=[]", "sequences.val=[]", "pairs.test_pairs=300",
+            "pairs.val_pairs=100", "keypoints.radius=1.5"]
+    run = tmp_path / "run"
+    mix = ["data=mix", "~data.parts.real", "~data.weights.real", "+data@data.parts.other=synthetic",
+           *(f"data.parts.{name}.{o}" for name in ("sim", "other") for o in part),
+           "data.parts.sim.sequences.test=[2]", "data.parts.other.sequences.test=[3]", f"paths.cache_dir={tmp_path}"]
+    res = subprocess.run([sys.executable, "-m", "zoo.prepare", *mix, f"hydra.run.dir={run}"], cwd=REPO,
+                         capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stderr
+    for name in ("sim", "other"):
+        assert json.loads((run / name / "metrics.json").read_text())["test_pairs"] == 300
+    assert (run / "sim" / "report.md").read_text() != (run / "other" / "report.md").read_text()
+    res = subprocess.run([sys.executable, "-m", "zoo.eval", *mix, "handcrafted=[fpfh]",
+                          f"hydra.run.dir={tmp_path / 'eval'}"], cwd=REPO, capture_output=True, text=True, timeout=300)
+    assert res.returncode == 2 and "Traceback" not in res.stderr
+    assert "data=mix mixes several sources and is for training" in res.stderr.strip().splitlines()[-1]

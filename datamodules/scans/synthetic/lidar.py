@@ -3,6 +3,9 @@
 Static geometry is one raycasting scene built once; moving cars are placed for the sweep's time in a
 second, small scene and the nearer hit wins. Per return it keeps the object id and the noise-free hit
 point in that object's own frame (the world for static objects), which give exact correspondences.
+With one sensor pose per column (its firing time within the sweep), each column is cast from where the
+sensor was then and reported in that column's sensor frame, as a raw sweep is (not de-skewed). Returns
+on scattering surfaces (foliage, `Mesh.scatter`) come from an exponentially distributed depth inside.
 """
 from __future__ import annotations
 
@@ -48,13 +51,16 @@ class LidarSimulator:
         self.gains = sensor.laser_gains().astype(np.float32)
 
     def sweep(self, pose: np.ndarray, mover_poses: list[np.ndarray], rng: np.random.Generator) -> Sweep:
-        """One sweep from sensor pose `pose` (sensor->world), with each mover at its given pose."""
+        """One sweep from sensor pose `pose` (sensor->world; or (columns, 4, 4), one per column), with
+        each mover at its given pose."""
         s = self.sensor
         dirs = s.directions(rng.uniform(0.0, s.azimuth_step_deg)).reshape(-1, 3)
         laser = np.repeat(np.arange(s.lasers), s.columns)
-        dirs_world = dirs @ pose[:3, :3].T
+        column = np.tile(np.arange(s.columns), s.lasers) if pose.ndim == 3 else np.zeros(len(dirs), int)
+        poses = pose.reshape(-1, 4, 4)[column]
+        dirs_world = np.einsum("nij,nj->ni", poses[:, :3, :3], dirs)
         rays = np.empty((len(dirs), 6), np.float32)
-        rays[:, :3] = pose[:3, 3]
+        rays[:, :3] = poses[:, :3, 3]
         rays[:, 3:] = dirs_world
         hit = self.static_scene.cast_rays(o3d.core.Tensor(rays))
         t = hit["t_hit"].numpy()
@@ -65,9 +71,14 @@ class LidarSimulator:
         ids = np.zeros(len(t), np.int32)
         refl[valid] = self.static.reflectivity[prim[valid]]
         ids[valid] = self.static.object_ids[prim[valid]]
+        scatter = np.zeros(len(t), np.float32)
+        scatter[valid] = self.static.scatter[prim[valid]]
         mover_index = np.full(len(t), -1)
         if self.movers:
             self._cast_movers(rays, mover_poses, t, normals, refl, ids, mover_index)
+            scatter[mover_index >= 0] = 0.0
+        scattered = scatter > 0
+        t[scattered] += rng.exponential(scatter[scattered]).astype(np.float32)
         keep = np.isfinite(t) & (t > s.min_range) & (t < s.max_range)
         cos_inc = np.abs(np.einsum("ij,ij->i", dirs_world, normals))
         p_drop = (s.dropout + s.dark_dropout * np.clip(1.0 - refl / s.dark_reflectivity, 0.0, 1.0)
@@ -78,7 +89,7 @@ class LidarSimulator:
         intensity = (self.gains[laser[keep]] * refl * (s.ambient + (1.0 - s.ambient) * cos_inc)
                      * np.exp(-t / s.attenuation) + s.intensity_noise * rng.standard_normal(len(t)))
         intensity = np.round(np.clip(intensity, 0.0, 1.0) / s.intensity_step) * s.intensity_step
-        surface = pose[:3, 3] + dirs_world[keep] * t[:, None].astype(np.float64)
+        surface = poses[keep, :3, 3] + dirs_world[keep] * t[:, None].astype(np.float64)
         movers = mover_index[keep]
         for k in np.unique(movers[movers >= 0]):
             sel = movers == k

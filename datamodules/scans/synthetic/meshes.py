@@ -55,13 +55,15 @@ def tiles(x0: float, x1: float, y0: float, y1: float, z: float, cell: float) -> 
 
 @dataclass(frozen=True)
 class Mesh:
-    """A triangle soup with per-triangle reflectivity and object id, ready for ray casting."""
+    """A triangle soup with per-triangle reflectivity, object id and scatter (mean depth (m) to which
+    returns penetrate the surface: foliage), ready for ray casting."""
 
     vertices: np.ndarray
     triangles: np.ndarray
     reflectivity: np.ndarray
     object_ids: np.ndarray
     classes: dict[int, str]
+    scatter: np.ndarray
 
     def __len__(self) -> int:
         return len(self.triangles)
@@ -77,6 +79,7 @@ class MeshBuilder:
         self._triangles: list[np.ndarray] = []
         self._reflectivity: list[np.ndarray] = []
         self._ids: list[np.ndarray] = []
+        self._scatter: list[np.ndarray] = []
         self._count = 0
         self.classes: dict[int, str] = {}
 
@@ -85,9 +88,9 @@ class MeshBuilder:
         self.classes[object_id] = kind
         return object_id
 
-    def add(self, mesh: tuple[np.ndarray, np.ndarray], reflectivity, object_id: int) -> None:
+    def add(self, mesh: tuple[np.ndarray, np.ndarray], reflectivity, object_id: int, scatter: float = 0.0) -> None:
         """Add one mesh; `reflectivity` is a scalar or one value per triangle, varied per triangle by
-        `texture` (relative) so no surface has a single value."""
+        `texture` (relative) so no surface has a single value; `scatter` see `Mesh`."""
         vertices, triangles = mesh
         n = len(triangles)
         refl = np.broadcast_to(np.asarray(reflectivity, np.float64), (n,))
@@ -96,10 +99,11 @@ class MeshBuilder:
         self._triangles.append(triangles + self._count)
         self._reflectivity.append(np.clip(refl, 0.0, 1.0))
         self._ids.append(np.full(n, object_id, np.int32))
+        self._scatter.append(np.full(n, scatter, np.float32))
         self._count += len(vertices)
 
     def build(self) -> Mesh:
         return Mesh(np.concatenate(self._vertices).astype(np.float32),
                     np.concatenate(self._triangles).astype(np.uint32),
                     np.concatenate(self._reflectivity).astype(np.float32),
-                    np.concatenate(self._ids), dict(self.classes))
+                    np.concatenate(self._ids), dict(self.classes), np.concatenate(self._scatter))

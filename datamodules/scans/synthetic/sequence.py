@@ -2,7 +2,10 @@
 
 A sequence is fully determined by (seed, sensor, scene and trajectory parameters, frames); frame i
 is generated on demand with its own seeded noise, so frames can be read in any order. The world frame is
-the street's; `poses` are exact sensor->world poses at `rate_hz`.
+the street's; `poses` are exact sensor->world poses at `rate_hz`. With `motion_distortion`, the sensor
+turns clockwise through one sweep per frame period while the car moves, seam behind the car: pose i
+is the pose when it faces forward (mid-sweep), and every column is fired and reported from the pose at
+its own time (a raw sweep, `datamodules.scans.sweep`; real drives move ~1 m per sweep).
 """
 from __future__ import annotations
 
@@ -15,6 +18,7 @@ from datamodules.errors import DataError
 from datamodules.scans.scan import Scan
 from datamodules.scans.sensor import Sensor, load_sensor
 from datamodules.scans.sequence import ScanSequence
+from datamodules.scans.sweep import sweep_offsets
 from datamodules.scans.synthetic.lidar import LidarSimulator
 from datamodules.scans.synthetic.street import Street, StreetParams, build_street
 from datamodules.scans.synthetic.trajectory import TrajectoryParams, vehicle_poses
@@ -25,12 +29,13 @@ class SyntheticSequence(ScanSequence):
 
     def __init__(self, sensor: str | Sensor = "hdl64e", seed: int = 0, frames: int = 20,
                  scene: StreetParams | dict | None = None, trajectory: TrajectoryParams | dict | None = None,
-                 rate_hz: float = 10.0):
+                 rate_hz: float = 10.0, motion_distortion: bool = False):
         self.sensor_model = sensor if isinstance(sensor, Sensor) else load_sensor(sensor)
         self.sensor = self.sensor_model.name
         if frames < 1:
             raise DataError(f"frames={frames}: a sequence needs at least one frame")
         self.seed, self.frames, self.rate_hz = int(seed), int(frames), rate_hz
+        self.motion_distortion = motion_distortion
         self.scene_params = scene if isinstance(scene, StreetParams) else StreetParams(**_tuples(scene))
         self.trajectory_params = (trajectory if isinstance(trajectory, TrajectoryParams)
                                   else TrajectoryParams(**_tuples(trajectory)))
@@ -44,11 +49,22 @@ class SyntheticSequence(ScanSequence):
 
     @cached_property
     def poses(self) -> np.ndarray:
-        rng = np.random.default_rng([self.seed, 1])
-        vehicle = vehicle_poses(self.times, -self.street.half_width / 2, self.trajectory_params, rng)
+        return self.sensor_poses(self.times)
+
+    def sensor_poses(self, times: np.ndarray) -> np.ndarray:
+        """(T, 4, 4) exact sensor->world poses at any `times` (s) of the drive."""
+        rng = np.random.default_rng([self.seed, 1])  # the same drive at every call
+        vehicle = vehicle_poses(np.asarray(times, np.float64), -self.street.half_width / 2, self.trajectory_params,
+                                rng)
         mount = np.eye(4)
         mount[2, 3] = self.sensor_model.mount_height
         return vehicle @ mount
+
+    def column_poses(self, index: int) -> np.ndarray:
+        """(columns, 4, 4) sensor poses at the firing time of each column of sweep `index`."""
+        s = self.sensor_model
+        offsets = sweep_offsets(s.azimuth_step_deg * np.arange(s.columns))
+        return self.sensor_poses(self.times[index] + offsets / self.rate_hz)
 
     @cached_property
     def simulator(self) -> LidarSimulator:
@@ -72,7 +88,8 @@ class SyntheticSequence(ScanSequence):
         index = self._check_index(index)
         rng = np.random.default_rng([self.seed, 2, index])
         mover_poses = [m.pose(self.times[index]) for m in self.street.movers]
-        sweep = self.simulator.sweep(self.poses[index], mover_poses, rng)
+        pose = self.column_poses(index) if self.motion_distortion else self.poses[index]
+        sweep = self.simulator.sweep(pose, mover_poses, rng)
         return Scan(points=sweep.points, intensity=sweep.intensity, pose=self.poses[index], sensor=self.sensor,
                     object_ids=sweep.object_ids, surface=sweep.surface)
 

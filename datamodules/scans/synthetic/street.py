@@ -32,6 +32,7 @@ class StreetParams:
     light_spacing: tuple[float, float] = (20.0, 35.0)
     moving_cars: int = 2
     margin: float = 60.0
+    foliage_scatter: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -117,13 +118,13 @@ def _frontage(b: MeshBuilder, x0: float, x1: float, y: float, side: float, param
             height = rng.uniform(1.0, 2.5)
             b.add(box((width, 0.25, height), (x + width / 2, side * (y + 0.3), 0.0)), rng.uniform(0.2, 0.5),
                   b.new_object("wall"))
-            _trees(b, x, x + width, y + 3.0, side, (6.0, 12.0), rng)
+            _trees(b, x, x + width, y + 3.0, side, (6.0, 12.0), params.foliage_scatter, rng)
         elif kind < params.building_share + 0.28:
             _fence(b, x, width, y + 0.3, side, rng)
-            _bushes(b, x, x + width, y + 2.0, side, rng)
+            _bushes(b, x, x + width, y + 2.0, side, params.foliage_scatter, rng)
         else:
-            _bushes(b, x, x + width, y + 1.0, side, rng)
-            _trees(b, x, x + width, y + 5.0, side, (5.0, 10.0), rng)
+            _bushes(b, x, x + width, y + 1.0, side, params.foliage_scatter, rng)
+            _trees(b, x, x + width, y + 5.0, side, (5.0, 10.0), params.foliage_scatter, rng)
         x += width + (rng.uniform(2.0, 8.0) if rng.uniform() < 0.3 else 0.0)
 
 
@@ -177,7 +178,7 @@ def _fence(b: MeshBuilder, x: float, width: float, y: float, side: float, rng: n
 
 
 def _trees(b: MeshBuilder, x0: float, x1: float, y: float, side: float, spacing: tuple[float, float],
-           rng: np.random.Generator) -> None:
+           scatter: float, rng: np.random.Generator) -> None:
     x = x0 + rng.uniform(0.0, spacing[0])
     while x < x1:
         obj = b.new_object("tree")
@@ -186,15 +187,17 @@ def _trees(b: MeshBuilder, x0: float, x1: float, y: float, side: float, spacing:
         b.add(cylinder(r, trunk, base, 8), rng.uniform(0.25, 0.4), obj)
         crown = rng.uniform(1.2, 2.8)
         radius = (crown, crown * rng.uniform(0.8, 1.2), rng.uniform(1.2, 2.5))
-        b.add(blob(radius, (base[0], base[1], trunk + 0.7 * radius[2]), rng, 0.2), rng.uniform(0.4, 0.6), obj)
+        b.add(blob(radius, (base[0], base[1], trunk + 0.7 * radius[2]), rng, 0.2), rng.uniform(0.4, 0.6), obj,
+              scatter)
         x += rng.uniform(*spacing)
 
 
-def _bushes(b: MeshBuilder, x0: float, x1: float, y: float, side: float, rng: np.random.Generator) -> None:
+def _bushes(b: MeshBuilder, x0: float, x1: float, y: float, side: float, scatter: float,
+            rng: np.random.Generator) -> None:
     for x in rng.uniform(x0, x1, rng.integers(1, 4)):
         radius = (rng.uniform(0.5, 1.2), rng.uniform(0.5, 1.2), rng.uniform(0.4, 0.9))
         b.add(blob(radius, (x, side * (y + rng.uniform(0.0, 1.0)), radius[2] * 0.6), rng, 0.25),
-              rng.uniform(0.4, 0.6), b.new_object("bush"))
+              rng.uniform(0.4, 0.6), b.new_object("bush"), scatter / 2)
 
 
 def _street_furniture(b: MeshBuilder, x0: float, x1: float, y: float, curb: float, side: float,
@@ -213,7 +216,7 @@ def _street_furniture(b: MeshBuilder, x0: float, x1: float, y: float, curb: floa
             size = rng.uniform(0.5, 0.9)
             b.add(box((0.04, size, size), (sx - 0.06, side * (y + 0.4), curb + pole_h)), PLATE, sign)
         x += rng.uniform(*params.light_spacing)
-    _trees(b, x0, x1, y + 1.2, side, params.tree_spacing, rng)
+    _trees(b, x0, x1, y + 1.2, side, params.tree_spacing, params.foliage_scatter, rng)
 
 
 def _car(b: MeshBuilder, obj: int, rng: np.random.Generator, base=(0.0, 0.0, 0.0), yaw: float = 0.0) -> None:

@@ -4,7 +4,7 @@ import pytest
 from datamodules.errors import DataError
 from datamodules.scans import folder as folder_module
 from datamodules.scans.folder import FolderSequence
-from datamodules.scans.icp import IcpParams, motion_errors
+from datamodules.scans.icp import IcpParams, motion_errors, refine_poses
 from datamodules.scans.io import write_bin
 from datamodules.scans.poses import read_poses, relative_to_first, write_poses
 from datamodules.scans.synthetic.sequence import SyntheticSequence
@@ -68,3 +68,25 @@ def test_real_hdl32e_pair_against_its_ground_truth(real_data, tmp_path):
     relative = np.loadtxt(pair / "relative.txt")  # pose of 251371071 in the frame of 251370668
     trans, rot = motion_errors(seq.poses, np.stack([np.eye(4), relative]))
     assert trans[0] < 0.1 and rot[0] < 1.0
+
+
+def _turn(yaw: float, x: float) -> np.ndarray:
+    pose = np.eye(4)
+    pose[:2, :2] = [[np.cos(yaw), -np.sin(yaw)], [np.sin(yaw), np.cos(yaw)]]
+    pose[0, 3] = x
+    return pose
+
+
+def test_pose_graph_recovers_exact_poses_from_exact_edges_despite_chained_drift():
+    exact = np.stack([_turn(0.02 * k, 0.8 * k) for k in range(12)])
+    drifted = np.stack([p @ _turn(0.01 * k, 0.05 * k) for k, p in enumerate(exact)])  # error grows with k
+    edges = [(i, j, np.linalg.inv(exact[j]) @ exact[i], np.eye(6) * 1e3)
+             for i in range(12) for j in range(max(0, i - 4), i)]
+    refined = refine_poses(drifted, edges, IcpParams(block=5))  # three blocks, each from the last's end
+    np.testing.assert_allclose(refined, exact, atol=1e-6)
+    assert np.abs(drifted - exact).max() > 0.5
+
+
+def test_window_refinement_is_validated():
+    with pytest.raises(DataError, match=r"data.icp.window=0"):
+        IcpParams(window=0)

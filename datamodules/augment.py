@@ -1,0 +1,76 @@
+"""Training-time augmentation of decoded patches (config key `data.augment`), for the variation real
+scans have and the simulator lacks. Each of a training item's four patches gets its own draw:
+
+- `dropout`: up to this share of the occupied voxels is emptied (missing returns, sparser rings);
+- `range_noise`: Gaussian noise of this standard deviation (m) on every occupied depth value;
+- `intensity_gain`: intensities scaled by a gain in [1 - g, 1 + g] (calibration differs by sensor);
+- `jitter`: the keypoint moved by up to this distance (m) along each patch axis: the image shifted by
+  whole voxels along right and up (uncovered voxels empty), the depth values offset along depth.
+
+All zero (the default) leaves patches untouched. Values stay in [0, 1]; empty voxels stay `EMPTY`.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+
+from datamodules.errors import DataError
+from datamodules.patches import EMPTY
+
+
+@dataclass(frozen=True)
+class AugmentParams:
+    """Config key `data.augment`; see the module docstring."""
+
+    dropout: float = 0.0
+    range_noise: float = 0.0
+    intensity_gain: float = 0.0
+    jitter: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not 0 <= self.dropout < 1:
+            raise DataError(f"data.augment.dropout={self.dropout}: must be in [0, 1)")
+        for key in ("range_noise", "intensity_gain", "jitter"):
+            if not getattr(self, key) >= 0:
+                raise DataError(f"data.augment.{key}={getattr(self, key)}: must be >= 0")
+        if self.intensity_gain >= 1:
+            raise DataError(f"data.augment.intensity_gain={self.intensity_gain}: must be < 1 (gains stay positive)")
+
+    @property
+    def active(self) -> bool:
+        return any((self.dropout, self.range_noise, self.intensity_gain, self.jitter))
+
+
+def augment(patches: torch.Tensor, channels: tuple[str, ...], params: AugmentParams, cube_size: float
+            ) -> torch.Tensor:
+    """`patches` (N, C, R, R) decoded, with `channels`, augmented per patch (a new tensor)."""
+    n, _, r, _ = patches.shape
+    out = patches.clone()
+    occupied = out[:, :1] != EMPTY  # every channel of a voxel is empty or none is
+    if params.jitter:
+        shift = torch.randint(-int(params.jitter / cube_size * r), int(params.jitter / cube_size * r) + 1, (n, 2))
+        out, occupied = _shift(out, shift), _shift(occupied, shift, fill=False)
+    if params.dropout:
+        keep = torch.rand(n, 1, r, r) >= torch.rand(n, 1, 1, 1) * params.dropout
+        occupied = occupied & keep
+    for c, name in enumerate(channels):
+        values = out[:, c:c + 1]
+        if name == "depth" and (params.range_noise or params.jitter):
+            offset = (torch.rand(n, 1, 1, 1) * 2 - 1) * params.jitter
+            values = values + (offset + torch.randn_like(values) * params.range_noise) / cube_size
+        if name == "intensity" and params.intensity_gain:
+            values = values * (1 + (torch.rand(n, 1, 1, 1) * 2 - 1) * params.intensity_gain)
+        out[:, c:c + 1] = torch.where(occupied, values.clamp(0, 1), EMPTY)
+    return out
+
+
+def _shift(x: torch.Tensor, shift: torch.Tensor, fill: float | bool = EMPTY) -> torch.Tensor:
+    """Each image of `x` (N, C, R, R) moved by `shift` (N, 2) voxels (rows, columns), `fill` where uncovered."""
+    n, _, r, _ = x.shape
+    rows = torch.arange(r)[None, :] - shift[:, :1]  # (N, R): source row of each target row
+    cols = torch.arange(r)[None, :] - shift[:, 1:]
+    inside = ((rows >= 0) & (rows < r))[:, :, None] & ((cols >= 0) & (cols < r))[:, None, :]
+    picked = x[torch.arange(n)[:, None, None], :, rows.clamp(0, r - 1)[:, :, None], cols.clamp(0, r - 1)[:, None, :]]
+    picked = picked.permute(0, 3, 1, 2)  # advanced indexing puts the channel axis last
+    return torch.where(inside[:, None], picked, torch.tensor(fill, dtype=x.dtype))
