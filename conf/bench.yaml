@@ -87,5 +87,5 @@ realism:
   seed: 0
   out_dir: ${paths.output_dir}
   variants:
-    plain: {motion_distortion: false, scene: {foliage_scatter: 0.0}}
     default: {}
+    raw: {motion_distortion: true, scene: {foliage_scatter: 0.25}}   # raw sweeps, scattering foliage

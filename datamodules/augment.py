@@ -7,7 +7,9 @@ scans have and the simulator lacks. Each of a training item's four patches gets 
 - `jitter`: the keypoint moved by up to this distance (m) along each patch axis: the image shifted by
   whole voxels along right and up (uncovered voxels empty), the depth values offset along depth.
 
-All zero (the default) leaves patches untouched. Values stay in [0, 1]; empty voxels stay `EMPTY`.
+The defaults are the training recipe (`conf/data/_base.yaml`; on the shared real drive they lowered the
+FPR95 of the default model); all zero leaves patches untouched. Values stay in [0, 1]; empty voxels stay
+`EMPTY`.
 """
 from __future__ import annotations
 
@@ -23,10 +25,10 @@ from datamodules.patches import EMPTY
 class AugmentParams:
     """Config key `data.augment`; see the module docstring."""
 
-    dropout: float = 0.0
-    range_noise: float = 0.0
-    intensity_gain: float = 0.0
-    jitter: float = 0.0
+    dropout: float = 0.3
+    range_noise: float = 0.02
+    intensity_gain: float = 0.2
+    jitter: float = 0.05
 
     def __post_init__(self) -> None:
         if not 0 <= self.dropout < 1:
@@ -49,7 +51,8 @@ def augment(patches: torch.Tensor, channels: tuple[str, ...], params: AugmentPar
     out = patches.clone()
     occupied = out[:, :1] != EMPTY  # every channel of a voxel is empty or none is
     if params.jitter:
-        shift = torch.randint(-int(params.jitter / cube_size * r), int(params.jitter / cube_size * r) + 1, (n, 2))
+        most = int(params.jitter / cube_size * r)  # whole voxels
+        shift = torch.randint(-most, most + 1, (n, 2))
         out, occupied = _shift(out, shift), _shift(occupied, shift, fill=False)
     if params.dropout:
         keep = torch.rand(n, 1, r, r) >= torch.rand(n, 1, 1, 1) * params.dropout

@@ -38,6 +38,9 @@ from datamodules.storage import check_storage
 from datamodules.tracks import TrackParams
 
 SPLITS = ("train", "val", "test")
+# Source options added after caches existed: at these values they change nothing, and are left out of
+# the cache key and of the trained-on records, so existing caches (a full KITTI) keep their key.
+_NEUTRAL = {"deskew": False, "motion_distortion": False}
 
 
 class PatchPairDataModule(L.LightningDataModule):
@@ -84,8 +87,9 @@ class PatchPairDataModule(L.LightningDataModule):
         source = self.source
         target = source.func if isinstance(source, functools.partial) else source
         kwargs = source.keywords if isinstance(source, functools.partial) else {}
+        kwargs = {k: v for k, v in kwargs.items() if k != "cache_dir" and _NEUTRAL.get(k, ...) != v}
         return {"extraction": EXTRACTION_VERSION, "source": f"{target.__module__}.{target.__qualname__}",
-                "source_kwargs": {k: v for k, v in kwargs.items() if k != "cache_dir"},
+                "source_kwargs": kwargs,
                 "sequence_arg": self.sequence_arg, "sequences": self.sequences,
                 "keypoints": asdict(self.keypoints), "tracks": asdict(self.tracks),
                 "patch": asdict(self.patch), "pairs": asdict(self.pairs), "storage": self.storage}

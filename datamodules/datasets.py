@@ -57,10 +57,10 @@ class TrainPairs(Dataset):
     each patch augmented on its own where `augment` is active (`datamodules.augment`)."""
 
     def __init__(self, store: PatchStore, positives: np.ndarray, negatives: np.ndarray,
-                 augment: AugmentParams = AugmentParams(), cube_size: float = 1.6):
+                 augment: AugmentParams | None = None, cube_size: float = 1.6):
         self.store, self.positives, self.negatives = store, positives, negatives
         self.ratio = max(1, len(negatives) // max(1, len(positives)))
-        self.augment, self.cube_size = augment, cube_size
+        self.augment, self.cube_size = augment, cube_size  # None: no augmentation
 
     def __len__(self) -> int:
         return len(self.negatives)
@@ -74,7 +74,7 @@ class TrainPairs(Dataset):
         pos = self.positives[np.minimum(n // self.ratio, len(self.positives) - 1)]
         neg = self.negatives[n]
         patches = self.store[np.stack([pos[:, 0], neg[:, 0], pos[:, 1], neg[:, 1]], 1).ravel()]
-        if self.augment.active:
+        if self.augment is not None and self.augment.active:
             patches = augment(patches, self.store.channels, self.augment, self.cube_size)
         patches = patches.view(len(n), 4, *patches.shape[1:])
         label = torch.tensor([1, 0])

@@ -1,22 +1,23 @@
 """`MixDataModule`: several `PatchPairDataModule` parts in one run (`conf/data/mix.yaml`).
 
 Each part keeps its own source, sensor, sequences per split and cache directory, so adding a part
-extracts only that part. Training items come from part p with probability weight_p / sum of weights
-(whatever the parts' sizes); validation and test sets are the parts' sets one after another. All parts
-must cut the same patches (patch definition, keypoint sampling, channels): that is what a checkpoint
-records and what `Descriptor.describe` reproduces.
+extracts only that part. Training items come from part p with probability weight_p / the sum of the
+weights of the parts that have training data (whatever the parts' sizes), uniformly within the part;
+validation and test sets are the parts' sets one after another. All parts must cut the same patches
+(patch definition, keypoint sampling, channels): that is what a checkpoint records and what
+`Descriptor.describe` reproduces.
 
     dm = MixDataModule(parts={"sim": sim_dm, "drive": drive_dm}, weights={"sim": 1, "drive": 1})
 """
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from dataclasses import asdict
 
 import lightning as L
 import numpy as np
 import torch
-from torch.utils.data import ConcatDataset, DataLoader, WeightedRandomSampler
+from torch.utils.data import ConcatDataset, DataLoader, Sampler
 
 from datamodules.datamodule import SPLITS, PatchPairDataModule
 from datamodules.errors import DataError
@@ -79,7 +80,7 @@ class MixDataModule(L.LightningDataModule):
         for split in SPLITS:
             named = {key: part.datasets[split] for key, part in self.parts.items() if split in part.datasets}
             if named:
-                self.datasets[split] = ConcatDataset(list(named.values()))
+                self.datasets[split] = Parts(list(named.values()))
                 if split == "train":
                     self.train_parts = list(named)
 
@@ -91,13 +92,11 @@ class MixDataModule(L.LightningDataModule):
 
     def train_dataloader(self) -> DataLoader:
         data = self._dataset("train")
-        sizes = np.diff(data.cumulative_sizes, prepend=0)
-        item = np.concatenate([np.full(n, self.weights[key] / n) for key, n in zip(self.train_parts, sizes)])
-        if not item.any():
+        weights = [self.weights[key] for key in self.train_parts]
+        if not any(weights):
             raise DataError(f"data.weights={self.weights}: every part with training data has weight 0")
-        sampler = WeightedRandomSampler(torch.from_numpy(item), num_samples=len(data), replacement=True)
-        return DataLoader(data, batch_size=self.batch_size, sampler=sampler, num_workers=self.num_workers,
-                          persistent_workers=self.num_workers > 0, drop_last=True)
+        return DataLoader(data, batch_size=self.batch_size, sampler=PartSampler(data.cumulative_sizes, weights),
+                          num_workers=self.num_workers, persistent_workers=self.num_workers > 0, drop_last=True)
 
     def val_dataloader(self) -> DataLoader:
         return self._eval_loader("val")
@@ -114,3 +113,44 @@ class MixDataModule(L.LightningDataModule):
             raise DataError(f"data.parts: no part has {split} data (no sequences or no tracks); give one part "
                             f"{split} sequences")
         return self.datasets[split]
+
+
+class Parts(ConcatDataset):
+    """The parts' datasets one after another; a batch is fetched part by part, with each part's own
+    batched fetch (`__getitems__`) where it has one."""
+
+    def __getitems__(self, items: list[int]) -> list:
+        index = np.asarray(items, np.int64)
+        part = np.searchsorted(self.cumulative_sizes, index, side="right")
+        out = [None] * len(index)
+        for p in np.unique(part):
+            where = np.flatnonzero(part == p)
+            local = (index[where] - (self.cumulative_sizes[p - 1] if p else 0)).tolist()
+            data = self.datasets[p]
+            fetched = data.__getitems__(local) if hasattr(data, "__getitems__") else [data[i] for i in local]
+            for k, item in zip(where, fetched):
+                out[k] = item
+        return out
+
+
+class PartSampler(Sampler[int]):
+    """Indices into parts laid end to end (`ends`: cumulative sizes): each draw picks part p with
+    probability weights[p] / sum(weights), then an item of it uniformly; an epoch is as many draws as
+    items. Drawing parts, not items, keeps it to one category per part (torch.multinomial takes at most
+    2^24)."""
+
+    CHUNK = 1 << 16
+
+    def __init__(self, ends: list[int], weights: list[float]):
+        self.ends, self.weights = torch.as_tensor(ends), torch.as_tensor(weights, dtype=torch.float64)
+        self.sizes = torch.diff(self.ends, prepend=torch.zeros(1, dtype=self.ends.dtype))
+
+    def __len__(self) -> int:
+        return int(self.ends[-1])
+
+    def __iter__(self) -> Iterator[int]:
+        for start in range(0, len(self), self.CHUNK):  # drawn in chunks: an epoch of full KITTI is ~1e8 draws
+            n = min(self.CHUNK, len(self) - start)
+            part = torch.multinomial(self.weights, n, replacement=True)
+            offset = (torch.rand(n, dtype=torch.float64) * self.sizes[part]).long()
+            yield from (self.ends[part] - self.sizes[part] + offset).tolist()

@@ -150,12 +150,12 @@ def collect(cfg: DictConfig, compared: dict[str, Descriptor], sequences: list[Sc
 @hydra.main(config_path=str(CONFIG_DIR), config_name="align", version_base="1.3")
 @clean_errors
 def main(cfg: DictConfig) -> None:
+    dm = evaluation_data(cfg.data)
     check_config(cfg)
     compared, _ = descriptors(cfg.ckpts, cfg.handcrafted, cfg.radius)
     object_cfg = OmegaConf.to_container(cfg.objects)
     params = ObjectParams(**{**object_cfg, "classes": tuple(object_cfg["classes"])})
     ransac_params = RansacParams(**cfg.ransac)
-    dm = evaluation_data(cfg.data)
     seen, aligned, sources = collect(cfg, compared, dm.build("test"), params, ransac_params)
     run_dir = Path(cfg.paths.output_dir)
     run_dir.mkdir(parents=True, exist_ok=True)

@@ -28,10 +28,10 @@ from zoo.registration import PairResult, RegistrationParams, distant_pairs, regi
 @hydra.main(config_path=str(CONFIG_DIR), config_name="register", version_base="1.3")
 @clean_errors
 def main(cfg: DictConfig) -> None:
+    dm = evaluation_data(cfg.data)
     params = RegistrationParams(**cfg.registration)
     ransac_params = RansacParams(**cfg.ransac)
     compared, _ = descriptors(cfg.ckpts, cfg.handcrafted, cfg.radius)
-    dm = evaluation_data(cfg.data)
     key_params = KeypointParams(radius=cfg.keypoint_radius, min_points=dm.keypoints.min_points)
     pairs = [(seq, i, j) for seq in dm.build("test") for i, j in distant_pairs(seq.poses, params.min_distance)]
     pairs = pairs[: cfg.max_pairs] if cfg.max_pairs else pairs

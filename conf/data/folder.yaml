@@ -24,8 +24,9 @@ source:
     block: 50     # frames per pose graph
 sequence_arg: root
 # One folder, one sequence: frames split by span (fractions). To evaluate on the whole folder, override
-# data.sequences='{train: [], val: [], test: ["${data.root}"]}'. Interpolations here are relative
-# (`${....root}`: this config's root), so the config also works as a part of data=mix.
+# data.sequences='{train: [], val: [], test: ["${data.root}"]}' (in data=mix: ${data.parts.NAME.root}).
+# Interpolations here are relative (`${....root}`: this config's root, four levels up from an entry), so
+# the config also works as a part of data=mix.
 sequences:
   train: [{id: "${....root}", span: [0.0, 0.5]}]
   val: [{id: "${....root}", span: [0.5, 0.75]}]

@@ -3,6 +3,7 @@
 # python -m zoo.train experiment=paper [trainer=gpu]
 data:
   batch_size: 32
+  augment: {dropout: 0.0, range_noise: 0.0, intensity_gain: 0.0, jitter: 0.0}   # the paper has none
 trainer:
   max_epochs: 5
   max_steps: -1

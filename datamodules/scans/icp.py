@@ -28,7 +28,7 @@ reg = o3d.pipelines.registration
 
 @dataclass(frozen=True)
 class IcpParams:
-    """Settings of the chained registration (config key `data.icp`)."""
+    """Settings of the chained registration (config key `data.source.icp`)."""
 
     method: str = "point_to_plane"
     voxel: float = 0.2
@@ -39,11 +39,11 @@ class IcpParams:
 
     def __post_init__(self) -> None:
         if self.method not in ("point_to_plane", "gicp"):
-            raise DataError(f"data.icp.method={self.method!r}: use point_to_plane or gicp")
+            raise DataError(f"data.source.icp.method={self.method!r}: use point_to_plane or gicp")
         if self.voxel <= 0 or not self.max_distances or min(self.max_distances) <= 0:
-            raise DataError("data.icp.voxel and data.icp.max_distances must be positive")
+            raise DataError("data.source.icp.voxel and data.source.icp.max_distances must be positive")
         if self.window < 1 or self.block < 2:
-            raise DataError(f"data.icp.window={self.window}, block={self.block}: window must be >= 1 "
+            raise DataError(f"data.source.icp.window={self.window}, block={self.block}: window must be >= 1 "
                             "(1 = chained only), block >= 2")
 
 
@@ -95,23 +95,25 @@ def chain_poses(load_points: Callable[[int], np.ndarray], count: int, params: Ic
 
 
 def refine_poses(poses: np.ndarray, edges: list, params: IcpParams) -> np.ndarray:
-    """`poses` optimised over the registration `edges`, block by block (Open3D pose graphs)."""
+    """`poses` optimised over the registration `edges`, block by block (Open3D pose graphs). Each block
+    starts `window` - 1 frames into the one before, so every edge lies in a block; its first frame,
+    refined already, is held fixed."""
     out = poses.copy()
     option = reg.GlobalOptimizationOption(max_correspondence_distance=params.max_distances[-1],
                                           edge_prune_threshold=0.25, reference_node=0)
     for start in range(0, len(poses) - 1, params.block):
-        stop = min(len(poses), start + params.block + 1)
+        first, stop = max(0, start - params.window + 1), min(len(poses), start + params.block + 1)
         graph = reg.PoseGraph()
-        base = out[start] @ np.linalg.inv(poses[start])  # the block continues from its refined first pose
-        for k in range(start, stop):
-            graph.nodes.append(reg.PoseGraphNode(base @ poses[k]))
+        base = out[start] @ np.linalg.inv(poses[start])  # frames past `start` continue from its refined pose
+        for k in range(first, stop):
+            graph.nodes.append(reg.PoseGraphNode(out[k] if k <= start else base @ poses[k]))
         for i, j, transform, info in edges:
-            if start <= j < i < stop:
-                graph.edges.append(reg.PoseGraphEdge(i - start, j - start, transform, info, uncertain=i - j > 1))
+            if first <= j < i < stop:
+                graph.edges.append(reg.PoseGraphEdge(i - first, j - first, transform, info, uncertain=i - j > 1))
         with o3d.utility.VerbosityContextManager(o3d.utility.VerbosityLevel.Error):
             reg.global_optimization(graph, reg.GlobalOptimizationLevenbergMarquardt(),
                                     reg.GlobalOptimizationConvergenceCriteria(), option)
-        out[start:stop] = np.stack([np.asarray(node.pose) for node in graph.nodes])
+        out[first + 1:stop] = np.stack([np.asarray(node.pose) for node in graph.nodes])[1:]
     return out
 
 

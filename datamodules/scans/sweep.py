@@ -5,7 +5,8 @@ sensors do) through one revolution per frame period, with the seam behind the ve
 is the pose when the sensor faces forward (KITTI's convention, mid-sweep). A raw sweep reports each point
 in the sensor frame of its firing time; at 8 m/s the two ends of the seam are 0.8 m apart. De-skewing
 moves every point into the sensor frame of the frame's pose, from the sensor's motion over one period
-(constant velocity within the sweep).
+(constant velocity within the sweep). The spin direction is a parameter; the seam behind, one sweep per
+frame and consecutive frames being consecutive sweeps are assumed.
 """
 from __future__ import annotations
 
@@ -28,10 +29,9 @@ def deskew(points: np.ndarray, motion: np.ndarray, clockwise: bool = True) -> np
     s = sweep_offsets(np.degrees(np.arctan2(p[:, 1], p[:, 0])), clockwise)[:, None]
     rotation, translation = motion[:3, :3], motion[:3, 3]
     angle = np.arccos(np.clip((np.trace(rotation) - 1) / 2, -1.0, 1.0))
-    out = p + s * translation
-    if angle > 1e-12:
+    if angle > 1e-12:  # Rodrigues: each point turned by its share of the angle about the motion's axis
         axis = np.array([rotation[2, 1] - rotation[1, 2], rotation[0, 2] - rotation[2, 0],
                          rotation[1, 0] - rotation[0, 1]]) / (2 * np.sin(angle))
         c, sn = np.cos(s * angle), np.sin(s * angle)
-        out = (p * c + np.cross(axis, p) * sn + axis * (p @ axis)[:, None] * (1 - c)) + s * translation
-    return out.astype(points.dtype)
+        p = p * c + np.cross(axis, p) * sn + axis * (p @ axis)[:, None] * (1 - c)
+    return (p + s * translation).astype(points.dtype)

@@ -1,4 +1,6 @@
 """Training-time augmentation: known patches in, the known change out."""
+from dataclasses import replace
+
 import pytest
 import torch
 
@@ -16,10 +18,18 @@ def _block(n: int = 64, r: int = 64) -> torch.Tensor:
     return x
 
 
+@pytest.fixture(autouse=True)
+def seeded():
+    torch.manual_seed(0)
+
+
+OFF = AugmentParams(dropout=0.0, range_noise=0.0, intensity_gain=0.0, jitter=0.0)
+
+
 def test_no_augmentation_leaves_patches_untouched():
-    assert not AugmentParams().active
+    assert not OFF.active and AugmentParams().active  # the defaults are the training recipe
     x = _block()
-    assert torch.equal(augment(x, CHANNELS, AugmentParams(), 1.6), x)
+    assert torch.equal(augment(x, CHANNELS, OFF, 1.6), x)
 
 
 def test_a_shift_moves_the_image_by_whole_voxels_and_empties_what_it_uncovers():
@@ -32,7 +42,7 @@ def test_a_shift_moves_the_image_by_whole_voxels_and_empties_what_it_uncovers():
 
 def test_jitter_shifts_within_its_range_and_offsets_depth():
     x = _block()
-    out = augment(x, CHANNELS, AugmentParams(jitter=0.1), 1.6)  # 0.1 m = 4 voxels of 0.025 m
+    out = augment(x, CHANNELS, replace(OFF, jitter=0.1), 1.6)  # 0.1 m = 4 voxels of 0.025 m
     for patch in out:
         rows, cols = torch.nonzero(patch[1] != EMPTY, as_tuple=True)
         assert abs(int(rows.min()) - 20) <= 4 and abs(int(cols.min()) - 30) <= 4
@@ -45,7 +55,7 @@ def test_jitter_shifts_within_its_range_and_offsets_depth():
 
 def test_dropout_empties_both_channels_of_up_to_its_share():
     x = _block(256)
-    out = augment(x, CHANNELS, AugmentParams(dropout=0.4), 1.6)
+    out = augment(x, CHANNELS, replace(OFF, dropout=0.4), 1.6)
     assert torch.equal(out[:, 0] == EMPTY, out[:, 1] == EMPTY)
     kept = (out[:, 0] != EMPTY).sum((1, 2)).float() / 200
     assert kept.min() >= 0.6 - 0.12 and kept.max() <= 1.0
@@ -55,15 +65,15 @@ def test_dropout_empties_both_channels_of_up_to_its_share():
 
 def test_range_noise_and_intensity_gain():
     x = _block(64)
-    noisy = augment(x, CHANNELS, AugmentParams(range_noise=0.02), 1.6)
+    noisy = augment(x, CHANNELS, replace(OFF, range_noise=0.02), 1.6)
     change = (noisy[:, 0] - x[:, 0])[x[:, 0] != EMPTY]
     assert abs(float(change.std()) - 0.02 / 1.6) < 0.001 and abs(float(change.mean())) < 0.001
     assert torch.equal(noisy[:, 1], x[:, 1])
-    gained = augment(x, CHANNELS, AugmentParams(intensity_gain=0.5), 1.6)
+    gained = augment(x, CHANNELS, replace(OFF, intensity_gain=0.5), 1.6)
     gain = gained[:, 1, 25, 40] / 0.4
     assert gain.min() >= 0.5 and gain.max() <= 1.5 and gain.std() > 0.1
     assert torch.equal(gained[:, 0], x[:, 0])
-    one = augment(x[:, 1:], ("intensity",), AugmentParams(intensity_gain=0.5, range_noise=0.02), 1.6)
+    one = augment(x[:, 1:], ("intensity",), replace(OFF, intensity_gain=0.5, range_noise=0.02), 1.6)
     assert torch.equal(one == EMPTY, x[:, 1:] == EMPTY)  # an intensity-only patch has no depth to disturb
 
 

@@ -1,13 +1,16 @@
 """Several sources in one run: per-part caches, weighted sampling, one patch definition, data=mix."""
+import itertools
+
 import numpy as np
 import pytest
+import torch
 from hydra import compose, initialize_config_dir
 from hydra.core.hydra_config import HydraConfig
 from hydra.utils import instantiate
 
 from datamodules.datamodule import PatchPairDataModule
 from datamodules.errors import DataError
-from datamodules.mix import MixDataModule
+from datamodules.mix import MixDataModule, PartSampler
 from tests.conftest import REPO
 from tests.datamodules.test_datamodule import tiny
 from zoo.train import train
@@ -32,7 +35,17 @@ def test_adding_a_part_extracts_only_that_part(tmp_path):
     assert sorted(r["id"] for r in records) == [0, 1, 3, 4]  # train and val frames of both parts
 
 
+def test_part_sampler_draws_parts_then_items_and_takes_any_size():
+    torch.manual_seed(0)
+    ends = [2**25, 2**25 + 10, 2**25 + 20]  # more items than torch.multinomial takes as categories
+    drawn = np.fromiter(itertools.islice(PartSampler(ends, [0.0, 3.0, 1.0]), 4000), int)
+    assert (drawn >= 2**25).all() and drawn.max() < ends[-1]
+    assert abs((drawn < 2**25 + 10).mean() - 0.75) < 0.03 and len(np.unique(drawn)) == 20
+    assert len(PartSampler(ends, [1.0, 1.0, 1.0])) == ends[-1]
+
+
 def test_training_items_follow_the_weights_not_the_sizes(tmp_path):
+    torch.manual_seed(0)
     b = tiny(tmp_path, sequences={"train": [3, 6, 7], "val": [4], "test": [5]})  # ~3x a's training items
     parts = {"a": _part(tmp_path, (0, 1, 2)), "b": b}
     dm = MixDataModule(parts, weights={"a": 3.0, "b": 1.0}, num_workers=0, batch_size=8)

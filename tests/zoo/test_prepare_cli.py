@@ -69,7 +69,8 @@ def test_prepare_a_mix_reports_each_part_and_eval_refuses_it(tmp_path):
     for name in ("sim", "other"):
         assert json.loads((run / name / "metrics.json").read_text())["test_pairs"] == 300
     assert (run / "sim" / "report.md").read_text() != (run / "other" / "report.md").read_text()
-    res = subprocess.run([sys.executable, "-m", "zoo.eval", *mix, "handcrafted=[fpfh]",
-                          f"hydra.run.dir={tmp_path / 'eval'}"], cwd=REPO, capture_output=True, text=True, timeout=300)
-    assert res.returncode == 2 and "Traceback" not in res.stderr
-    assert "data=mix mixes several sources and is for training" in res.stderr.strip().splitlines()[-1]
+    for entry in ("zoo.eval", "zoo.align", "zoo.register"):
+        res = subprocess.run([sys.executable, "-m", entry, *mix, "handcrafted=[fpfh]", f"hydra.run.dir={tmp_path}/e"],
+                             cwd=REPO, capture_output=True, text=True, timeout=300)
+        assert res.returncode == 2 and "Traceback" not in res.stderr, (entry, res.stderr)
+        assert "data=mix mixes several sources and is for training" in res.stderr.strip().splitlines()[-1]

@@ -10,12 +10,15 @@ import numpy as np
 from hydra.utils import instantiate
 from omegaconf import DictConfig
 
+from datamodules.errors import DataError
 from datamodules.scans.folder import FolderSequence
 from datamodules.scans.icp import IcpParams, chain_poses, motion_errors, neighbour_share
 from datamodules.scans.poses import relative_to_first
 
 
 def run(cfg: DictConfig, data: DictConfig) -> tuple[dict[str, float], str]:
+    if cfg.window < 2:
+        raise DataError(f"icp.window={cfg.window}: must be >= 2 (refined over this many frames vs chained)")
     seq = instantiate(data.source)(seed=cfg.seed, frames=cfg.frames)
     points = [scan.points for scan in seq]
     exact = relative_to_first(seq.poses)

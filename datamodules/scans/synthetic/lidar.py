@@ -5,7 +5,8 @@ second, small scene and the nearer hit wins. Per return it keeps the object id a
 point in that object's own frame (the world for static objects), which give exact correspondences.
 With one sensor pose per column (its firing time within the sweep), each column is cast from where the
 sensor was then and reported in that column's sensor frame, as a raw sweep is (not de-skewed). Returns
-on scattering surfaces (foliage, `Mesh.scatter`) come from an exponentially distributed depth inside.
+on scattering surfaces (foliage, `Mesh.scatter`) come from an exponentially distributed depth inside,
+and their exact point is that depth's: a new one each sweep, so foliage has few exact correspondences.
 """
 from __future__ import annotations
 

@@ -5,7 +5,8 @@ is generated on demand with its own seeded noise, so frames can be read in any o
 the street's; `poses` are exact sensor->world poses at `rate_hz`. With `motion_distortion`, the sensor
 turns clockwise through one sweep per frame period while the car moves, seam behind the car: pose i
 is the pose when it faces forward (mid-sweep), and every column is fired and reported from the pose at
-its own time (a raw sweep, `datamodules.scans.sweep`; real drives move ~1 m per sweep).
+its own time (a raw sweep, `datamodules.scans.sweep`; real drives move ~1 m per sweep). Moving cars
+stay at their pose of the frame time: only the sensor's own motion skews the sweep.
 """
 from __future__ import annotations
 

@@ -58,7 +58,7 @@ def test_icp_poses_match_exact_and_are_cached(drive, tmp_path, monkeypatch):
 
 
 def test_icp_settings_are_validated():
-    with pytest.raises(DataError, match="data.icp.method"):
+    with pytest.raises(DataError, match=r"data\.source\.icp\.method"):
         IcpParams(method="ndt")
 
 
@@ -88,5 +88,5 @@ def test_pose_graph_recovers_exact_poses_from_exact_edges_despite_chained_drift(
 
 
 def test_window_refinement_is_validated():
-    with pytest.raises(DataError, match=r"data.icp.window=0"):
+    with pytest.raises(DataError, match=r"data\.source\.icp\.window=0"):
         IcpParams(window=0)
