@@ -1,4 +1,5 @@
 # @package _global_
+# For a single-source data config (data=synthetic|folder|kitti), not data=mix.
 # The ablation of the paper's Table I: depth only, intensity only, both (one extraction serves all three).
 # python -m zoo.train -m experiment=ablation
 hydra:

@@ -1,4 +1,5 @@
 # @package _global_
+# For a single-source data config (data=synthetic|folder|kitti), not data=mix.
 # The paper's schedule: batch 32, 5 epochs over the negatives, Adam lr 1e-4 with L2 5e-4, constant rate.
 # python -m zoo.train experiment=paper [trainer=gpu]
 data:

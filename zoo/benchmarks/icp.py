@@ -1,4 +1,4 @@
-"""ICP pose estimation, chained and refined over a window (`data.source.icp.window`): accuracy of
+"""ICP pose estimation, chained and refined over `icp.window` frames (as `data.source.icp.window`): accuracy of
 consecutive motions and of motions across the window against exact simulated poses, speed, and overlap
 on a real recording."""
 from __future__ import annotations
