@@ -52,15 +52,11 @@ class MixDataModule(L.LightningDataModule):
             if part.channels != first[1].channels:
                 raise DataError(f"data.parts.{key}.channels={list(part.channels)}, but data.parts.{first[0]}."
                                 f"channels={list(first[1].channels)}: every part must give the same channels")
-        self.patch, self.keypoints, self.channels = first[1].patch, first[1].keypoints, first[1].channels
+        self.channels = first[1].channels
 
     @property
     def in_channels(self) -> int:
         return len(self.channels)
-
-    @property
-    def stats(self) -> dict[str, dict]:
-        return {key: part.stats for key, part in self.parts.items()}
 
     def model_data(self, sensor: str) -> dict:
         """What a checkpoint keeps (as `PatchPairDataModule.model_data`), trained-on frames of every part."""

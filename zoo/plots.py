@@ -50,19 +50,18 @@ def roc_figure(curves: dict[str, tuple[np.ndarray, np.ndarray]], fpr95: dict[str
     return fig
 
 
-def realism_figure(stats: dict[str, dict[str, np.ndarray]], bins: dict[str, np.ndarray]) -> plt.Figure:
-    """Normalised histograms of each statistic (one panel each) and the share of points per ring, one
-    line per set of scans."""
+def realism_figure(histograms: dict[str, dict[str, np.ndarray]], bins: dict[str, np.ndarray]) -> plt.Figure:
+    """Normalised histograms of each statistic over `bins` (one panel each) and the share of points per
+    ring (`ring_points`), one line per set of scans."""
     fig, axes = plt.subplots(1, len(bins) + 1, figsize=(4 * (len(bins) + 1), 3.4))
     for ax, (stat, edges) in zip(axes, bins.items()):
-        for name, s in stats.items():
-            counts = np.histogram(np.clip(s[stat], edges[0], edges[-1]), edges)[0]
-            ax.stairs(counts / max(counts.sum(), 1), edges, label=name)
+        for name, h in histograms.items():
+            ax.stairs(h[stat], edges, label=name)
         ax.set_xlabel(stat.replace("_", " "))
         if stat == "cube_points":
             ax.set_xscale("log")
-    for name, s in stats.items():
-        axes[-1].plot(s["ring_points"] / s["ring_points"].sum(), label=name)
+    for name, h in histograms.items():
+        axes[-1].plot(h["ring_points"], label=name)
     axes[-1].set_xlabel("ring (top to bottom)")
     axes[0].set_ylabel("share")
     axes[-1].legend(fontsize=7)

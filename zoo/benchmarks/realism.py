@@ -3,7 +3,7 @@ points per keypoint cube and the share of empty voxels in training patches, for 
 (`realism.variants`: overrides of `data.source`) and a real recording of the same sensor.
 
 Each statistic's agreement with the real one is the overlap of the two normalised histograms (1 = the
-same distribution). Rings of real points are the nearest laser elevation of the sensor model.
+same distribution; for points per ring, of the shares of points per ring). Rings of real points are the nearest laser elevation of the sensor model.
 """
 from __future__ import annotations
 
@@ -46,10 +46,10 @@ def statistics(scans: list[Scan], elevations_deg: np.ndarray, patch: PatchParams
     return stats
 
 
-def overlap(a: np.ndarray, b: np.ndarray, bins: np.ndarray) -> float:
-    """Overlap of the normalised histograms of samples `a` and `b` (1 = identical)."""
-    ha, hb = (np.histogram(np.clip(x, bins[0], bins[-1]), bins)[0] for x in (a, b))
-    return float(np.minimum(ha / max(ha.sum(), 1), hb / max(hb.sum(), 1)).sum())
+def shares(samples: np.ndarray, bins: np.ndarray) -> np.ndarray:
+    """Normalised histogram of `samples` over `bins` (values beyond the edges in the end bins)."""
+    counts = np.histogram(np.clip(samples, bins[0], bins[-1]), bins)[0]
+    return counts / max(counts.sum(), 1)
 
 
 def run(cfg: DictConfig, data: DictConfig) -> tuple[dict[str, float], str]:
@@ -67,22 +67,25 @@ def run(cfg: DictConfig, data: DictConfig) -> tuple[dict[str, float], str]:
         source = OmegaConf.merge(OmegaConf.to_container(data.source, resolve=True), overrides)
         seq = instantiate(source)(seed=cfg.seed, frames=cfg.frames)
         variants[name] = statistics(list(seq), elevations, patch, keys)
+    real_name = f"real {real_root.name}"
+    histograms = {name: {stat: shares(s[stat], bins) for stat, bins in BINS.items()}
+                  | {"ring_points": s["ring_points"] / s["ring_points"].sum()}
+                  for name, s in {**variants, real_name: real}.items()}
     metrics, rows = {}, []
-    ring_real = real["ring_points"] / real["ring_points"].sum()
     for name, sim in variants.items():
         cells = []
-        for stat, bins in BINS.items():
-            value = overlap(sim[stat], real[stat], bins)
+        for stat in BINS:
+            value = float(np.minimum(histograms[name][stat], histograms[real_name][stat]).sum())
             metrics[f"realism/{name}/{stat}_overlap"] = value
             cells.append(f"{np.median(sim[stat]):.3g} ({value:.2f})")
-        ring = float(np.minimum(sim["ring_points"] / sim["ring_points"].sum(), ring_real).sum())
+        ring = float(np.minimum(histograms[name]["ring_points"], histograms[real_name]["ring_points"]).sum())
         metrics |= {f"realism/{name}/ring_overlap": ring, f"realism/{name}/points": float(sim["ring_points"].sum())}
         rows.append(f"| {name} | {sim['ring_points'].sum():,.0f} ({ring:.2f}) | " + " | ".join(cells) + " |")
     rows.append(f"| real `{real_root.name}` | {real['ring_points'].sum():,.0f} | "
                 + " | ".join(f"{np.median(real[stat]):.3g}" for stat in BINS) + " |")
     out = Path(cfg.out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    realism_figure({**variants, f"real {real_root.name}": real}, BINS).savefig(out / "realism.png", dpi=90)
+    realism_figure(histograms, BINS).savefig(out / "realism.png", dpi=90)
     report = (f"## Simulated vs real scans ({cfg.sensor}, {cfg.frames} frames each, simulator seed {cfg.seed})\n\n"
               "Median of each statistic, and in brackets the overlap of its histogram with the real one "
               "(1 = the same distribution; points per frame: overlap of the share of points per ring). "
@@ -90,4 +93,3 @@ def run(cfg: DictConfig, data: DictConfig) -> tuple[dict[str, float], str]:
               "| scans | points per frame (rings) | range (m) | intensity | points per cube | empty voxels |\n"
               "|---|---|---|---|---|---|\n" + "\n".join(rows) + "\n\n![realism](realism.png)\n")
     return metrics, report
-

@@ -57,11 +57,15 @@ class LidarSimulator:
         s = self.sensor
         dirs = s.directions(rng.uniform(0.0, s.azimuth_step_deg)).reshape(-1, 3)
         laser = np.repeat(np.arange(s.lasers), s.columns)
-        column = np.tile(np.arange(s.columns), s.lasers) if pose.ndim == 3 else np.zeros(len(dirs), int)
-        poses = pose.reshape(-1, 4, 4)[column]
-        dirs_world = np.einsum("nij,nj->ni", poses[:, :3, :3], dirs)
+        if pose.ndim == 3:  # one pose per column; rays are laser-major, so reshape to (lasers, columns)
+            dirs_world = np.einsum("cij,lcj->lci", pose[:, :3, :3], dirs.reshape(s.lasers, s.columns, 3))
+            dirs_world = dirs_world.reshape(-1, 3)
+            origins = np.broadcast_to(pose[None, :, :3, 3], (s.lasers, s.columns, 3)).reshape(-1, 3)
+        else:
+            dirs_world = dirs @ pose[:3, :3].T
+            origins = np.broadcast_to(pose[:3, 3], dirs.shape)
         rays = np.empty((len(dirs), 6), np.float32)
-        rays[:, :3] = poses[:, :3, 3]
+        rays[:, :3] = origins
         rays[:, 3:] = dirs_world
         hit = self.static_scene.cast_rays(o3d.core.Tensor(rays))
         t = hit["t_hit"].numpy()
@@ -90,7 +94,7 @@ class LidarSimulator:
         intensity = (self.gains[laser[keep]] * refl * (s.ambient + (1.0 - s.ambient) * cos_inc)
                      * np.exp(-t / s.attenuation) + s.intensity_noise * rng.standard_normal(len(t)))
         intensity = np.round(np.clip(intensity, 0.0, 1.0) / s.intensity_step) * s.intensity_step
-        surface = poses[keep, :3, 3] + dirs_world[keep] * t[:, None].astype(np.float64)
+        surface = origins[keep] + dirs_world[keep] * t[:, None].astype(np.float64)
         movers = mover_index[keep]
         for k in np.unique(movers[movers >= 0]):
             sel = movers == k
