@@ -29,3 +29,6 @@ scheduler:               # per step; null for a constant learning rate (as the p
   max_lr: 3.0e-3
   total_steps: ${trainer.max_steps}
   pct_start: 0.15
+mining:                  # in-batch hard negatives beside the pairs (zoo/mining.py); weight 0 = off
+  weight: 1.0
+  min_distance: 2.0      # other places only: another sequence or this far (m), as data.pairs.negative_min_distance

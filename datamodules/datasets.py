@@ -53,12 +53,15 @@ class PatchStore:
 
 class TrainPairs(Dataset):
     """Item n: negative pair n and positive pair n // neg_per_pos — every batch is balanced, and an
-    epoch is one pass over the negatives. Returns (a, b, label) with a, b (2, C, R, R), label [1, 0];
-    each patch augmented on its own where `augment` is active (`datamodules.augment`)."""
+    epoch is one pass over the negatives. Returns (a, b, label, place_a, place_b) with a, b (2, C, R, R),
+    label [1, 0] and each patch's place (2, 4): sequence index and world point, from `places` (P, 4), for
+    in-batch mining (`zoo.mining`); each patch augmented on its own where `augment` is active
+    (`datamodules.augment`)."""
 
-    def __init__(self, store: PatchStore, positives: np.ndarray, negatives: np.ndarray,
+    def __init__(self, store: PatchStore, positives: np.ndarray, negatives: np.ndarray, places: np.ndarray,
                  augment: AugmentParams | None = None, cube_size: float = 1.6):
         self.store, self.positives, self.negatives = store, positives, negatives
+        self.places = torch.as_tensor(np.asarray(places, np.float32))
         self.ratio = max(1, len(negatives) // max(1, len(positives)))
         self.augment, self.cube_size = augment, cube_size  # None: no augmentation
 
@@ -77,8 +80,9 @@ class TrainPairs(Dataset):
         if self.augment is not None and self.augment.active:
             patches = augment(patches, self.store.channels, self.augment, self.cube_size)
         patches = patches.view(len(n), 4, *patches.shape[1:])
+        places = self.places[np.stack([pos[:, 0], neg[:, 0], pos[:, 1], neg[:, 1]], 1)]
         label = torch.tensor([1, 0])
-        return [(p[:2], p[2:], label) for p in patches]
+        return [(p[:2], p[2:], label, w[:2], w[2:]) for p, w in zip(patches, places)]
 
 
 class FixedPairs(Dataset):

@@ -23,6 +23,7 @@ from torchmetrics.classification import BinaryAUROC, BinaryROC
 from datamodules.errors import DataError
 from datamodules.patches import CHANNELS
 from zoo.metrics import FPR95
+from zoo.mining import MiningParams, hard_negative_loss
 from zoo.plots import patch_pairs_figure, roc_figure
 from zoo.registry import BACKBONES, HEADS, Registry
 
@@ -70,13 +71,18 @@ def check_optim_target(config: dict | None, key: str) -> None:
 class DescriptorModule(L.LightningModule):
     def __init__(self, backbone: dict, head: dict, in_channels: int = 2, optimizer: dict | None = None,
                  scheduler: dict | None = None, channels: list[str] | None = None, figure_pairs: int = 8,
-                 data: dict | None = None):
+                 data: dict | None = None, mining: dict | None = None):
         """`data`: the patch definition, keypoint sampling, sensor and training frames (see
-        `PatchPairDataModule.model_data`), recorded for `Descriptor.describe` and `zoo.eval`."""
+        `PatchPairDataModule.model_data`), recorded for `Descriptor.describe` and `zoo.eval`; `mining`: the
+        in-batch hard negatives (`zoo.mining.MiningParams`; None: its defaults)."""
         super().__init__()
         check_optim_target(optimizer, "optimizer")
         check_optim_target(scheduler, "scheduler")
         self.save_hyperparameters()
+        try:
+            self.mining = MiningParams(**(mining or {}))
+        except TypeError as err:
+            raise DataError(f"mining: {err}; see conf/train.yaml") from None
         self.backbone = build(BACKBONES, backbone, "backbone", in_channels=in_channels)
         trunk_size, descriptor_size = self.backbone.shapes()
         self.head = build(HEADS, head, "head", descriptor_size=descriptor_size, trunk_size=trunk_size)
@@ -112,17 +118,34 @@ class DescriptorModule(L.LightningModule):
     @staticmethod
     def _flatten(batch):
         """(B, k, C, H, W) pair stacks from the DataModule to (B*k, C, H, W), labels to (B*k,)."""
-        a, b, y = batch
+        a, b, y = batch[:3]
         return a.flatten(0, 1), b.flatten(0, 1), y.flatten()
 
-    def _step(self, batch) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    def _descriptors(self, batch) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         a, b, y = self._flatten(batch)
         da, db = self.embed(torch.cat([a, b])).chunk(2)
+        return da, db, y
+
+    def _step(self, batch) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        da, db, y = self._descriptors(batch)
         return self.head.loss(da, db, y), self.head.score(da, db).float(), y
 
     def training_step(self, batch, batch_idx: int) -> torch.Tensor:
-        loss, _, y = self._step(batch)
+        da, db, y = self._descriptors(batch)
+        loss = self.head.loss(da, db, y)
         self.log("train/loss", loss, prog_bar=True, batch_size=len(y))
+        if self.mining.weight:
+            if len(batch) < 5:
+                raise DataError(f"mining.weight={self.mining.weight}: these training batches carry no places "
+                                "(a, b, label, place_a, place_b as datamodules.datasets.TrainPairs gives); "
+                                "set mining.weight=0")
+            places = torch.cat([batch[3].flatten(0, 1), batch[4].flatten(0, 1)])
+            positive = torch.cat([y, y]) == 1
+            descriptors = torch.cat([da, db])
+            hard = hard_negative_loss(self.head, descriptors[positive], descriptors, places[positive], places,
+                                      self.mining.min_distance)
+            self.log("train/hard_loss", hard, batch_size=len(y))
+            loss = loss + self.mining.weight * hard
         return loss
 
     def on_validation_epoch_start(self) -> None:

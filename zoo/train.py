@@ -34,7 +34,7 @@ def build_module(cfg: DictConfig, in_channels: int, channels: list[str], data: d
 
     return DescriptorModule(backbone=plain(cfg.backbone), head=plain(cfg.head), in_channels=in_channels,
                             optimizer=plain(cfg.optimizer), scheduler=plain(cfg.scheduler), channels=channels,
-                            data=data)
+                            data=data, mining=plain(cfg.get("mining")))
 
 
 def train(cfg: DictConfig) -> dict[str, float]:

@@ -10,6 +10,8 @@ trainer:
   max_steps: -1
   val_check_interval: 0.25
   limit_val_batches: 1.0
+mining:
+  weight: 0.0      # the paper trains on its random pairs only
 optimizer:
   lr: 1.0e-4
   weight_decay: 5.0e-4

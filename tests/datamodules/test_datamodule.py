@@ -30,12 +30,18 @@ def prepared(tmp_path_factory):
     return dm
 
 
-def test_training_items_are_balanced(prepared):
-    a, b, y = next(iter(prepared.train_dataloader()))
-    assert a.shape == b.shape == (8, 2, 2, 64, 64)
+def test_training_items_are_balanced_and_carry_their_places(prepared):
+    a, b, y, place_a, place_b = next(iter(prepared.train_dataloader()))
+    assert a.shape == b.shape == (8, 2, 2, 64, 64) and place_a.shape == place_b.shape == (8, 2, 4)
     assert (y == torch.tensor([1, 0])).all()
     ds = prepared.datasets["train"]
     assert len(ds) == 6 * len(ds.positives)  # an epoch is one pass over the negatives
+    world = np.load(prepared.cache_dir / "train" / "000" / "world.npy")
+    n = 13
+    pos, neg = ds.positives[n // ds.ratio], ds.negatives[n]
+    *_, item_a, item_b = ds[n]
+    for got, obs in ((item_a, [pos[0], neg[0]]), (item_b, [pos[1], neg[1]])):
+        np.testing.assert_allclose(got.numpy(), np.c_[np.zeros(2), world[obs]], atol=1e-4)  # sequence 0
 
 
 def test_pairs_follow_tracks_and_distance(prepared):
@@ -126,7 +132,7 @@ def test_hydra_config_instantiates_the_datamodule(tmp_path):
         dm = instantiate(cfg.data)
     assert isinstance(dm, PatchPairDataModule) and dm.channels == ("intensity",)
     dm.setup()
-    a, b, y = next(iter(dm.train_dataloader()))
+    a, b, y, *_ = next(iter(dm.train_dataloader()))
     assert a.shape == (32, 2, 1, 64, 64)
 
 

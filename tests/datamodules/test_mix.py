@@ -55,7 +55,7 @@ def test_training_items_follow_the_weights_not_the_sizes(tmp_path):
     loader = dm.train_dataloader()
     drawn = np.concatenate([np.fromiter(loader.sampler, int) for _ in range(20)])
     assert abs((drawn < size_a).mean() - 0.75) < 0.03
-    a, b, y = next(iter(loader))
+    a, b, y, *_ = next(iter(loader))
     assert a.shape == (8, 2, 2, 64, 64) and (y == np.array([1, 0])).all()
     only_b = MixDataModule(parts, weights={"a": 0.0, "b": 1.0}, num_workers=0)
     only_b.setup()

@@ -1,9 +1,12 @@
 """The Hydra configs: defaults-list order, and every experiment's values arriving in the composed config."""
+from dataclasses import asdict
+
 import pytest
 from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
 from tests.conftest import REPO
+from zoo.mining import MiningParams
 
 CONF = REPO / "conf"
 EXPERIMENTS = sorted(p.stem for p in (CONF / "experiment").glob("*.yaml"))
@@ -49,6 +52,7 @@ def test_paper_and_default_schedules():
     default = _compose("train")
     assert (default.trainer.max_epochs, default.trainer.max_steps, default.trainer.val_check_interval) == (1, 3000, 500)
     assert default.scheduler._target_ == "torch.optim.lr_scheduler.OneCycleLR"
+    assert paper.mining.weight == 0 and dict(default.mining) == asdict(MiningParams())  # code defaults = config
     assert _compose("train", "experiment=ablation").hydra.sweeper.params["data.channels"].count("[") == 3
 
 

@@ -14,6 +14,7 @@ from datamodules.errors import DataError
 from tests.conftest import REPO
 from zoo.checkpoints import check_resume, load_module
 from zoo.metrics import fpr_at_tpr
+from zoo.mining import hard_negative_loss
 from zoo.train import build_module, train
 
 TINY_DATA = ["data.source.frames=5", "data.sequences.train=[0]", "data.sequences.val=[1]",
@@ -53,7 +54,7 @@ def test_fast_dev_run_tests_the_in_memory_weights(cache, tmp_path):
 
 
 def _scores(module, dataset, n=128):
-    a, b, y = zip(*(dataset[i] for i in range(n)))
+    a, b, y = zip(*(dataset[i][:3] for i in range(n)))
     with torch.no_grad():
         s = module.eval()(torch.cat(a), torch.cat(b))
     return s, torch.cat(y)
@@ -78,6 +79,35 @@ def test_a_few_hundred_steps_overfit_a_small_set(cache, tmp_path):
     assert loss1 < 0.5 * loss0
     assert fpr_at_tpr(s1, y) < min(0.3, fpr_at_tpr(s0, y))
     assert metrics["steps"] == 400
+
+
+def test_training_items_carry_places_and_mining_adds_the_hardest_negative_loss(cache, tmp_path):
+    from hydra.utils import instantiate
+
+    cfg = compose_train(cache, tmp_path, "mining.weight=0.5")
+    dm = instantiate(cfg.data)
+    dm.setup()
+    a, b, y, place_a, place_b = next(iter(dm.train_dataloader()))
+    assert place_a.shape == place_b.shape == (8, 2, 4)
+    gap = torch.linalg.vector_norm(place_a[..., 1:] - place_b[..., 1:], dim=-1)
+    same = place_a[..., 0] == place_b[..., 0]
+    assert (same[:, 0] & (gap[:, 0] <= 0.4)).all()  # positives: one track, observations within 2 gates
+    assert (~same[:, 1] | (gap[:, 1] >= 2.0)).all()  # negatives: other places
+    mined = build_module(cfg, dm.in_channels, list(dm.channels))
+    plain = build_module(compose_train(cache, tmp_path, "mining.weight=0"), dm.in_channels, list(dm.channels))
+    plain.load_state_dict(mined.state_dict())
+    mined.log = plain.log = lambda *args, **kwargs: None  # no trainer attached
+    mined.eval(), plain.eval()  # batch statistics aside, the same network
+    batch = (a, b, y, place_a, place_b)
+    extra = mined.training_step(batch, 0) - plain.training_step(batch, 0)
+    da, db, _ = mined._descriptors(batch)
+    descriptors, places = torch.cat([da, db]), torch.cat([place_a.flatten(0, 1), place_b.flatten(0, 1)])
+    positive = torch.cat([y.flatten()] * 2) == 1
+    hard = hard_negative_loss(mined.head, descriptors[positive], descriptors, places[positive], places, 2.0)
+    assert hard > 0
+    torch.testing.assert_close(extra, 0.5 * hard)
+    with pytest.raises(DataError, match="mining: weight=-1"):
+        build_module(compose_train(cache, tmp_path, "mining.weight=-1"), 2, ["depth", "intensity"])
 
 
 def test_checkpoint_reloads_to_identical_scores_and_refuses_other_models(cache, tmp_path):
