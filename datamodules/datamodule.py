@@ -263,12 +263,6 @@ class PatchPairDataModule(L.LightningDataModule):
         sizes = [load_arrays(d)[1]["shapes"]["track"][0] for d in dirs]
         return PatchStore(dirs, sizes, tuple(channels or self.channels), self.patch.resolution)
 
-    def places(self, split: str) -> np.ndarray:
-        """(P, 4) each observation's sequence index and world point, in the order of the store."""
-        n = self.stats[split]["sequences"]
-        _, world, group = _concat([load_arrays(self.cache_dir / split / f"{i:03d}")[0] for i in range(n)])
-        return np.c_[group, world]
-
     def pair_arrays(self, split: str) -> dict[str, np.ndarray]:
         loaded = load_arrays(self.cache_dir / split / "pairs")
         if loaded is None:
@@ -285,8 +279,8 @@ class PatchPairDataModule(L.LightningDataModule):
             if self.stats.get(split, {}).get("tracks", 0) == 0:
                 continue
             store, arrays = self.store(split), self.pair_arrays(split)
-            self.datasets[split] = (TrainPairs(store, arrays["positives"], arrays["negatives"], self.places(split),
-                                               self.augment, self.patch.cube_size) if split == "train"
+            self.datasets[split] = (TrainPairs(store, arrays["positives"], arrays["negatives"], self.augment,
+                                               self.patch.cube_size) if split == "train"
                                     else FixedPairs(store, arrays["pairs"], arrays["labels"]))
 
     def _loader(self, split: str, shuffle: bool) -> DataLoader:

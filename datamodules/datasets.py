@@ -15,33 +15,68 @@ from datamodules.storage import PartPatches
 
 class PatchStore:
     """The patches of one split, spread over per-sequence memory-mapped parts (dense or sparse, see
-    `datamodules.storage`), by global index.
+    `datamodules.storage`), by global index, and the places they were cut at.
 
     Parts are opened lazily in each process, so DataLoader workers map them instead of copying them.
+    `place_base` (sequence, track) shifts the place ids, so stores of several data parts stay apart.
     """
 
     def __init__(self, parts: list[Path], sizes: list[int], channels: tuple[str, ...], resolution: int):
         self.parts, self.channels, self.resolution = parts, channels, resolution
         self.offsets = np.r_[0, np.cumsum(sizes)].astype(np.int64)
-        self._maps: list[PartPatches] | None = None
+        self.place_base = (0, 0)
+        self._maps: list[tuple[PartPatches, np.ndarray, np.ndarray]] | None = None
+        self._track_counts: np.ndarray | None = None
         self._pid: int | None = None
 
     def __len__(self) -> int:
         return int(self.offsets[-1])
 
-    def codes(self, index: np.ndarray) -> np.ndarray:
-        """uint8 patches (len(index), 2, R, R) of the given global indices."""
+    def _open(self) -> list[tuple[PartPatches, np.ndarray, np.ndarray]]:
+        """Per part: its patches, world points and track ids, mapped once per process."""
         if self._pid != os.getpid():
-            self._maps = [PartPatches(d, self.resolution) for d in self.parts]
+            self._maps = [(PartPatches(d, self.resolution), *(np.load(d / f"{name}.npy", mmap_mode="r")
+                                                               for name in ("world", "track")))
+                          for d in self.parts]
+            self._track_counts = np.array([int(track.max()) + 1 if len(track) else 0 for *_, track in self._maps],
+                                          np.int64)
             self._pid = os.getpid()
+        return self._maps
+
+    def _gather(self, index: np.ndarray, read, shape: tuple[int, ...], dtype) -> np.ndarray:
+        """`read(part, rows)` of each part that the global indices fall in, in the order of `index`."""
         index = np.asarray(index, np.int64)
         part = np.searchsorted(self.offsets, index, side="right") - 1
-        r = self.resolution
-        out = np.empty((len(index), 2, r, r), np.uint8)
+        out = np.empty((len(index), *shape), dtype)
         for p in np.unique(part):
             sel = part == p
-            out[sel] = self._maps[p].rows(index[sel] - self.offsets[p])
+            out[sel] = read(p, index[sel] - self.offsets[p])
         return out
+
+    def codes(self, index: np.ndarray) -> np.ndarray:
+        """uint8 patches (len(index), 2, R, R) of the given global indices."""
+        r = self.resolution
+        return self._gather(index, lambda p, rows: self._open()[p][0].rows(rows), (2, r, r), np.uint8)
+
+    @property
+    def track_count(self) -> int:
+        """Track ids used by the store's places (without `place_base`)."""
+        self._open()
+        return int(self._track_counts.sum())
+
+    def places(self, index: np.ndarray) -> np.ndarray:
+        """int64 places (len(index), 5) of the given global indices: sequence (part) number and track id, both
+        unique within the store (plus `place_base`), and the world point in mm. Integers: a batch cast to
+        half precision keeps them."""
+        self._open()
+        track_start = self.place_base[1] + np.r_[0, np.cumsum(self._track_counts)]
+
+        def read(p: int, rows: np.ndarray) -> np.ndarray:
+            _, world, track = self._open()[p]
+            return np.c_[np.full(len(rows), self.place_base[0] + p), track[rows] + track_start[p],
+                         np.round(world[rows] * 1000.0)]
+
+        return self._gather(index, read, (5,), np.int64)
 
     def __getitem__(self, index: np.ndarray) -> torch.Tensor:
         """Decoded float32 patches (len(index), C, R, R) with the selected channels."""
@@ -54,14 +89,12 @@ class PatchStore:
 class TrainPairs(Dataset):
     """Item n: negative pair n and positive pair n // neg_per_pos — every batch is balanced, and an
     epoch is one pass over the negatives. Returns (a, b, label, place_a, place_b) with a, b (2, C, R, R),
-    label [1, 0] and each patch's place (2, 4): sequence index and world point, from `places` (P, 4), for
-    in-batch mining (`zoo.mining`); each patch augmented on its own where `augment` is active
-    (`datamodules.augment`)."""
+    label [1, 0] and each patch's place (2, 5) (`PatchStore.places`, for in-batch mining: `zoo.mining`);
+    each patch augmented on its own where `augment` is active (`datamodules.augment`)."""
 
-    def __init__(self, store: PatchStore, positives: np.ndarray, negatives: np.ndarray, places: np.ndarray,
+    def __init__(self, store: PatchStore, positives: np.ndarray, negatives: np.ndarray,
                  augment: AugmentParams | None = None, cube_size: float = 1.6):
         self.store, self.positives, self.negatives = store, positives, negatives
-        self.places = torch.as_tensor(np.asarray(places, np.float32))
         self.ratio = max(1, len(negatives) // max(1, len(positives)))
         self.augment, self.cube_size = augment, cube_size  # None: no augmentation
 
@@ -71,16 +104,17 @@ class TrainPairs(Dataset):
     def __getitem__(self, n: int):
         return self.__getitems__([n])[0]
 
-    def __getitems__(self, items: list[int]) -> list[tuple[torch.Tensor, torch.Tensor, torch.Tensor]]:
+    def __getitems__(self, items: list[int]) -> list[tuple[torch.Tensor, ...]]:
         """A DataLoader batch at once: one store read and one augmentation for all its patches."""
         n = np.asarray(items, np.int64)
         pos = self.positives[np.minimum(n // self.ratio, len(self.positives) - 1)]
         neg = self.negatives[n]
-        patches = self.store[np.stack([pos[:, 0], neg[:, 0], pos[:, 1], neg[:, 1]], 1).ravel()]
+        index = np.stack([pos[:, 0], neg[:, 0], pos[:, 1], neg[:, 1]], 1).ravel()
+        patches = self.store[index]
         if self.augment is not None and self.augment.active:
             patches = augment(patches, self.store.channels, self.augment, self.cube_size)
         patches = patches.view(len(n), 4, *patches.shape[1:])
-        places = self.places[np.stack([pos[:, 0], neg[:, 0], pos[:, 1], neg[:, 1]], 1)]
+        places = torch.from_numpy(self.store.places(index)).view(len(n), 4, 5)
         label = torch.tensor([1, 0])
         return [(p[:2], p[2:], label, w[:2], w[2:]) for p, w in zip(patches, places)]
 

@@ -5,7 +5,8 @@ extracts only that part. Training items come from part p with probability weight
 weights of the parts that have training data (whatever the parts' sizes), uniformly within the part;
 validation and test sets are the parts' sets one after another. All parts must cut the same patches
 (patch definition, keypoint sampling, channels): that is what a checkpoint records and what
-`Descriptor.describe` reproduces.
+`Descriptor.describe` reproduces. Parts are taken as different places (their place ids never coincide), so
+two parts must not hold the same recording: in-batch mining (`zoo.mining`) would pair a spot with itself.
 
     dm = MixDataModule(parts={"sim": sim_dm, "drive": drive_dm}, weights={"sim": 1, "drive": 1})
 """
@@ -70,8 +71,13 @@ class MixDataModule(L.LightningDataModule):
             part.prepare_data()
 
     def setup(self, stage: str | None = None) -> None:
+        base = (0, 0)
         for part in self._attached():
             part.setup(stage)
+            if "train" in part.datasets:  # parts are different places: their place ids never coincide
+                store = part.datasets["train"].store
+                store.place_base = base
+                base = (base[0] + len(store.parts), base[1] + store.track_count)
         self.datasets = {}
         for split in SPLITS:
             named = {key: part.datasets[split] for key, part in self.parts.items() if split in part.datasets}

@@ -1,10 +1,11 @@
-"""In-batch hard negatives (config key `mining`): for each patch of a positive pair, the patch of the same
-batch that the model scores as most alike among those of other places, trained on as a non-match beside
-the batch's own pairs — HardNet's hardest-in-batch mining, for any head through `Head.pairwise`.
+"""In-batch hard negatives (config key `mining`): for each patch of a positive pair, the patch of the same batch
+that the model scores as most alike among those of other places, trained on as a non-match beside the batch's
+own pairs — HardNet's hardest-in-batch mining, for any head through `Head.pairwise`.
 
-"Other place": another sequence, or a world point at least `min_distance` away (the rule of the random
-negatives, `data.pairs.negative_min_distance`). Without that rule the hardest "negative" of a patch is often
-the same spot seen again (another track of an overlapping window, or the positive partner), a wrong label.
+"Other place": another track and either another sequence or a world point at least `min_distance` away (the
+rule of the random negatives, `data.pairs.negative_min_distance`). Without it the hardest "negative" of a patch
+is often the same spot seen again (its positive partner, or another track of an overlapping window): a wrong
+label. Places are `datamodules.datasets.PatchStore.places` rows: sequence, track, world point (mm).
 """
 from __future__ import annotations
 
@@ -14,6 +15,8 @@ import torch
 
 from datamodules.errors import DataError
 from zoo.heads.base import Head
+
+BLOCK_PAIRS = 16384  # pairs scored at once while choosing: bounds memory whatever the batch size
 
 
 @dataclass(frozen=True)
@@ -30,27 +33,30 @@ class MiningParams:
 
 def hardest_negatives(scores: torch.Tensor, anchors: torch.Tensor, candidates: torch.Tensor, min_distance: float
                       ) -> tuple[torch.Tensor, torch.Tensor]:
-    """Rows of `scores` (A, N) and their best-scoring column among the candidates of other places.
-
-    `anchors` (A, 4) and `candidates` (N, 4) are places: sequence index, then the world point. Anchors with
-    no candidate of another place are left out.
-    """
+    """Rows of `scores` (A, N) and their best-scoring column among the candidates of other places, for the
+    places `anchors` (A, 5) and `candidates` (N, 5). Anchors with no candidate of another place are left out."""
+    same_track = anchors[:, None, 1] == candidates[None, :, 1]
     same_sequence = anchors[:, None, 0] == candidates[None, :, 0]
-    near = torch.cdist(anchors[:, 1:].double(), candidates[:, 1:].double()) < min_distance
-    allowed = ~(same_sequence & near)
-    masked = scores.masked_fill(~allowed, float("-inf"))
+    near = torch.cdist(anchors[:, 2:].double(), candidates[:, 2:].double()) < 1000.0 * min_distance
+    allowed = ~(same_track | (same_sequence & near))
     rows = allowed.any(1).nonzero().flatten()
-    return rows, masked[rows].argmax(1)
+    return rows, scores.masked_fill(~allowed, float("-inf"))[rows].argmax(1)
 
 
 def hard_negative_loss(head: Head, anchors: torch.Tensor, candidates: torch.Tensor, anchor_places: torch.Tensor,
                        candidate_places: torch.Tensor, min_distance: float) -> torch.Tensor:
-    """The head's loss on each anchor descriptor paired with its hardest negative among `candidates`; the
-    choice is made without gradients, the loss of the chosen pairs has them. Zero if no anchor has one."""
+    """The head's loss on each anchor descriptor paired with its hardest negative among `candidates`. The
+    choice is made without gradients, in blocks of anchors; the loss of the chosen pairs has them. Zero (in
+    the graph) if no anchor has a candidate of another place."""
+    block = max(1, BLOCK_PAIRS // max(1, len(candidates)))
+    rows, cols = [], []
     with torch.no_grad():
-        scores = head.pairwise(anchors.detach(), candidates.detach()).float()
-    rows, cols = hardest_negatives(scores, anchor_places, candidate_places, min_distance)
+        for start in range(0, len(anchors), block):
+            scores = head.pairwise(anchors[start:start + block], candidates).float()
+            r, c = hardest_negatives(scores, anchor_places[start:start + block], candidate_places, min_distance)
+            rows.append(r + start)
+            cols.append(c)
+    rows, cols = torch.cat(rows), torch.cat(cols)
     if len(rows) == 0:
         return anchors.sum() * 0
-    return head.loss(anchors[rows], candidates[cols], torch.zeros(len(rows), dtype=torch.long,
-                                                                  device=anchors.device))
+    return head.loss(anchors[rows], candidates[cols], torch.zeros(len(rows), dtype=torch.long, device=anchors.device))

@@ -3,9 +3,10 @@ of a pair go through the same weights) whose head scores the pair.
 
 It is built from plain config dicts: `backbone` and `head` name a registry entry (`name: densenet`)
 with its keyword arguments; `data` describes the patches it was trained on (what `Descriptor.describe`
-needs). All are saved as hyper-parameters, so a checkpoint rebuilds its model from names alone. The
-optimizer and scheduler are `torch.optim` classes named exactly (`torch.optim.Adam`), checked before
-Hydra instantiates them; they are never built from a checkpoint that is only loaded.
+needs); `mining` sets the in-batch hard negatives of training (`zoo.mining`). All are saved as
+hyper-parameters, so a checkpoint rebuilds its model from names alone. The optimizer and scheduler are
+`torch.optim` classes named exactly (`torch.optim.Adam`), checked before Hydra instantiates them; they are
+never built from a checkpoint that is only loaded.
 """
 from __future__ import annotations
 
@@ -133,7 +134,7 @@ class DescriptorModule(L.LightningModule):
     def training_step(self, batch, batch_idx: int) -> torch.Tensor:
         da, db, y = self._descriptors(batch)
         loss = self.head.loss(da, db, y)
-        self.log("train/loss", loss, prog_bar=True, batch_size=len(y))
+        self.log("train/pair_loss", loss, batch_size=len(y))
         if self.mining.weight:
             if len(batch) < 5:
                 raise DataError(f"mining.weight={self.mining.weight}: these training batches carry no places "
@@ -146,6 +147,7 @@ class DescriptorModule(L.LightningModule):
                                       self.mining.min_distance)
             self.log("train/hard_loss", hard, batch_size=len(y))
             loss = loss + self.mining.weight * hard
+        self.log("train/loss", loss, prog_bar=True, batch_size=len(y))
         return loss
 
     def on_validation_epoch_start(self) -> None:

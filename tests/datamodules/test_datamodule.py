@@ -8,6 +8,7 @@ from hydra.utils import instantiate
 
 from datamodules import datamodule
 from datamodules.datamodule import PatchPairDataModule
+from datamodules.datasets import PatchStore
 from datamodules.errors import DataError
 from datamodules.scans.synthetic.sequence import SyntheticSequence
 from tests.conftest import REPO
@@ -32,16 +33,29 @@ def prepared(tmp_path_factory):
 
 def test_training_items_are_balanced_and_carry_their_places(prepared):
     a, b, y, place_a, place_b = next(iter(prepared.train_dataloader()))
-    assert a.shape == b.shape == (8, 2, 2, 64, 64) and place_a.shape == place_b.shape == (8, 2, 4)
+    assert a.shape == b.shape == (8, 2, 2, 64, 64) and place_a.shape == place_b.shape == (8, 2, 5)
     assert (y == torch.tensor([1, 0])).all()
     ds = prepared.datasets["train"]
     assert len(ds) == 6 * len(ds.positives)  # an epoch is one pass over the negatives
-    world = np.load(prepared.cache_dir / "train" / "000" / "world.npy")
+    track, world = (np.load(prepared.cache_dir / "train" / "000" / f"{k}.npy") for k in ("track", "world"))
     n = 13
     pos, neg = ds.positives[n // ds.ratio], ds.negatives[n]
     *_, item_a, item_b = ds[n]
     for got, obs in ((item_a, [pos[0], neg[0]]), (item_b, [pos[1], neg[1]])):
-        np.testing.assert_allclose(got.numpy(), np.c_[np.zeros(2), world[obs]], atol=1e-4)  # sequence 0
+        np.testing.assert_array_equal(got.numpy(), np.c_[np.zeros(2), track[obs], np.round(world[obs] * 1000)])
+
+
+def test_places_of_several_sequences_get_their_own_sequence_and_track_ids(prepared):
+    dirs = [prepared.cache_dir / split / "000" for split in ("val", "test")]
+    sizes = [len(np.load(d / "track.npy")) for d in dirs]
+    store = PatchStore(dirs, sizes, ("depth",), 64)
+    store.place_base = (3, 100)
+    places = store.places(np.array([sizes[0] + 1, 0]))  # the second part's row 1, then the first's row 0
+    tracks = [np.load(d / "track.npy") for d in dirs]
+    assert places[:, 0].tolist() == [4, 3]
+    assert places[:, 1].tolist() == [100 + tracks[0].max() + 1 + tracks[1][1], 100 + tracks[0][0]]
+    np.testing.assert_array_equal(places[0, 2:], np.round(np.load(dirs[1] / "world.npy")[1] * 1000))
+    assert store.track_count == tracks[0].max() + tracks[1].max() + 2
 
 
 def test_pairs_follow_tracks_and_distance(prepared):

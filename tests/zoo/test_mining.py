@@ -7,13 +7,13 @@ from zoo.heads.hinge import HingeHead
 from zoo.mining import MiningParams, hard_negative_loss, hardest_negatives
 from zoo.module import DescriptorModule
 
-# places: sequence index, world x, y, z
-ANCHORS = torch.tensor([[0, 0.0, 0, 0], [0, 10.0, 0, 0], [1, 50.0, 0, 0]])
-CANDIDATES = torch.tensor([[0, 0.5, 0, 0],    # 0.5 m from anchor 0: the same spot, never its negative
-                           [1, 0.0, 0, 0],    # another sequence at the same coordinates: another place
-                           [0, 10.0, 1, 0],   # 1 m from anchor 1
-                           [0, 13.0, 0, 0],   # 3 m from anchor 1
-                           [1, 50.0, 1.9, 0]])  # 1.9 m from anchor 2, same sequence
+# places: sequence, track, world x, y, z (mm)
+ANCHORS = torch.tensor([[0, 0, 0, 0, 0], [0, 1, 10_000, 0, 0], [1, 2, 50_000, 0, 0]])
+CANDIDATES = torch.tensor([[0, 3, 500, 0, 0],        # 0.5 m from anchor 0: the same spot, never its negative
+                           [1, 4, 0, 0, 0],          # another sequence at the same coordinates: another place
+                           [0, 5, 10_000, 1000, 0],  # 1 m from anchor 1
+                           [0, 6, 13_000, 0, 0],     # 3 m from anchor 1
+                           [1, 2, 50_000, 1900, 0]])  # anchor 2's own track (its positive partner), 1.9 m away
 
 
 def test_the_hardest_negative_is_the_best_scored_candidate_of_another_place():
@@ -24,6 +24,8 @@ def test_the_hardest_negative_is_the_best_scored_candidate_of_another_place():
     assert rows.tolist() == [0, 1, 2] and cols.tolist() == [3, 3, 3]
     rows, cols = hardest_negatives(scores, ANCHORS, CANDIDATES, min_distance=3.5)
     assert rows.tolist() == [0, 1, 2] and cols.tolist() == [3, 1, 3]
+    rows, cols = hardest_negatives(scores, ANCHORS, CANDIDATES, min_distance=0.0)  # own track still left out
+    assert rows.tolist() == [0, 1, 2] and cols.tolist() == [0, 2, 3]
 
 
 def test_an_anchor_without_a_candidate_of_another_place_is_left_out():
@@ -31,17 +33,36 @@ def test_an_anchor_without_a_candidate_of_another_place_is_left_out():
     assert rows.tolist() == [1, 2] and cols.tolist() == [0, 0]
 
 
-def test_the_loss_is_the_heads_loss_on_the_hardest_pairs_and_trains_only_those():
-    head = HingeHead(descriptor_size=2, trunk_size=2, dim=2, margin=1.0)
+def _descriptors():
     anchors = torch.tensor([[0.0, 0.0], [10.0, 0.0], [50.0, 0.0]], requires_grad=True)
     candidates = torch.tensor([[0.0, 0.0], [0.0, 0.5], [10.0, 0.0], [10.0, 0.8], [50.0, 3.0]], requires_grad=True)
+    return anchors, candidates
+
+
+def test_the_loss_is_the_heads_loss_on_the_hardest_pairs_and_trains_only_those():
+    head = HingeHead(descriptor_size=2, trunk_size=2, dim=2, margin=1.0)
+    anchors, candidates = _descriptors()
     loss = hard_negative_loss(head, anchors, candidates, ANCHORS, CANDIDATES, min_distance=2.0)
     # hardest of another place: anchor 0 -> candidate 1 (0.5 away), anchor 1 -> 3 (0.8), anchor 2 -> 2 (40.0)
     torch.testing.assert_close(loss, torch.tensor((0.5 + 0.2 + 0.0) / 3))
     loss.backward()
     assert candidates.grad[[0, 2, 4]].abs().sum() == 0 and candidates.grad[[1, 3]].abs().sum() > 0
-    nobody = hard_negative_loss(head, anchors, candidates[:1], ANCHORS, CANDIDATES[:1], min_distance=100.0)
-    assert nobody == 0
+
+
+def test_blocks_of_anchors_choose_as_one_block(monkeypatch):
+    head = HingeHead(descriptor_size=2, trunk_size=2, dim=2, margin=100.0)
+    whole = hard_negative_loss(head, *_descriptors(), ANCHORS, CANDIDATES, min_distance=2.0)
+    monkeypatch.setattr("zoo.mining.BLOCK_PAIRS", 1)  # one anchor per block
+    torch.testing.assert_close(hard_negative_loss(head, *_descriptors(), ANCHORS, CANDIDATES, min_distance=2.0), whole)
+
+
+def test_no_anchor_with_a_candidate_of_another_place_gives_zero_in_the_graph():
+    head = HingeHead(descriptor_size=2, trunk_size=2, dim=2, margin=100.0)
+    anchors, candidates = _descriptors()
+    loss = hard_negative_loss(head, anchors[:1], candidates[:1], ANCHORS[:1], CANDIDATES[:1], min_distance=2.0)
+    assert loss == 0 and loss.requires_grad
+    loss.backward()
+    assert (anchors.grad == 0).all()
 
 
 def test_bad_values_name_the_key():
@@ -57,3 +78,22 @@ def test_training_batches_without_places_are_refused_while_mining():
         module.training_step(batch, 0)
     module.mining = MiningParams(weight=0.0)
     assert torch.isfinite(module.training_step(batch, 0))
+
+
+def test_a_training_step_adds_the_weighted_loss_of_the_hardest_negatives_of_its_batch():
+    module = DescriptorModule({"name": "resnet8"}, {"name": "hinge", "margin": 1.0}, mining={"weight": 0.5})
+    module.log = lambda *args, **kwargs: None
+    module.embed = lambda x: x[:, 0, 0, :2]  # the descriptor: two pixels of each patch
+    # two items (positive pair, negative pair); descriptors and places (sequence, track, mm) of a, then b
+    desc_a = [[[0, 0], [0, 0.05]], [[20, 0], [0, 0.3]]]
+    desc_b = [[[0, 0.1], [9, 0]], [[20, 0.2], [30, 0]]]
+    place_a = [[[0, 0, 0, 0, 0], [0, 1, 1000, 0, 0]], [[0, 3, 200_000, 0, 0], [1, 4, 0, 0, 0]]]
+    place_b = [[[0, 0, 0, 0, 50], [0, 2, 100_000, 0, 0]], [[0, 3, 200_000, 0, 50], [0, 5, 300_000, 0, 0]]]
+    a, b = (torch.zeros(2, 2, 2, 64, 64) for _ in range(2))
+    a[:, :, 0, 0, :2], b[:, :, 0, 0, :2] = torch.tensor(desc_a), torch.tensor(desc_b)
+    batch = (a, b, torch.tensor([[1, 0], [1, 0]]), torch.tensor(place_a), torch.tensor(place_b))
+    mined = module.training_step(batch, 0)
+    module.mining = MiningParams(weight=0.0)
+    # hardest of another place: item 0's a -> item 1's negative a (0.3 away; its own negative a, 0.05 away,
+    # lies 1 m off in the same sequence), item 0's b -> the same (0.2), item 1's a and b -> nothing within margin
+    torch.testing.assert_close(mined - module.training_step(batch, 0), torch.tensor(0.5 * (0.7 + 0.8) / 4))

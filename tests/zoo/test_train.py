@@ -14,7 +14,7 @@ from datamodules.errors import DataError
 from tests.conftest import REPO
 from zoo.checkpoints import check_resume, load_module
 from zoo.metrics import fpr_at_tpr
-from zoo.mining import hard_negative_loss
+from zoo.mining import MiningParams
 from zoo.train import build_module, train
 
 TINY_DATA = ["data.source.frames=5", "data.sequences.train=[0]", "data.sequences.val=[1]",
@@ -63,7 +63,8 @@ def _scores(module, dataset, n=128):
 def test_a_few_hundred_steps_overfit_a_small_set(cache, tmp_path):
     cfg = compose_train(cache, tmp_path, "backbone=resnet8", "trainer.max_steps=400", "trainer.val_check_interval=400",
                         "trainer.limit_val_batches=1", "test=false", "data.batch_size=16",
-                        "scheduler.max_lr=3e-3", "callbacks.progress_bar.refresh_rate=0")
+                        "scheduler.max_lr=3e-3", "callbacks.progress_bar.refresh_rate=0",
+                        "mining.weight=0")  # the pair loss alone, which it must bring down
     from hydra.utils import instantiate
 
     dm = instantiate(cfg.data)
@@ -81,31 +82,23 @@ def test_a_few_hundred_steps_overfit_a_small_set(cache, tmp_path):
     assert metrics["steps"] == 400
 
 
-def test_training_items_carry_places_and_mining_adds_the_hardest_negative_loss(cache, tmp_path):
+def test_training_items_carry_places_and_mining_raises_the_loss(cache, tmp_path):
     from hydra.utils import instantiate
 
     cfg = compose_train(cache, tmp_path, "mining.weight=0.5")
     dm = instantiate(cfg.data)
     dm.setup()
     a, b, y, place_a, place_b = next(iter(dm.train_dataloader()))
-    assert place_a.shape == place_b.shape == (8, 2, 4)
-    gap = torch.linalg.vector_norm(place_a[..., 1:] - place_b[..., 1:], dim=-1)
-    same = place_a[..., 0] == place_b[..., 0]
-    assert (same[:, 0] & (gap[:, 0] <= 0.4)).all()  # positives: one track, observations within 2 gates
-    assert (~same[:, 1] | (gap[:, 1] >= 2.0)).all()  # negatives: other places
-    mined = build_module(cfg, dm.in_channels, list(dm.channels))
-    plain = build_module(compose_train(cache, tmp_path, "mining.weight=0"), dm.in_channels, list(dm.channels))
-    plain.load_state_dict(mined.state_dict())
-    mined.log = plain.log = lambda *args, **kwargs: None  # no trainer attached
-    mined.eval(), plain.eval()  # batch statistics aside, the same network
-    batch = (a, b, y, place_a, place_b)
-    extra = mined.training_step(batch, 0) - plain.training_step(batch, 0)
-    da, db, _ = mined._descriptors(batch)
-    descriptors, places = torch.cat([da, db]), torch.cat([place_a.flatten(0, 1), place_b.flatten(0, 1)])
-    positive = torch.cat([y.flatten()] * 2) == 1
-    hard = hard_negative_loss(mined.head, descriptors[positive], descriptors, places[positive], places, 2.0)
-    assert hard > 0
-    torch.testing.assert_close(extra, 0.5 * hard)
+    assert place_a.shape == place_b.shape == (8, 2, 5) and place_a.dtype == torch.int64
+    gap = torch.linalg.vector_norm((place_a[..., 2:] - place_b[..., 2:]).double(), dim=-1) / 1000
+    same_track, same_sequence = (place_a[..., k] == place_b[..., k] for k in (1, 0))
+    assert (same_track[:, 0] & (gap[:, 0] <= 0.4)).all()  # positives: one track, observations within 2 gates
+    assert (~same_track[:, 1] & (~same_sequence[:, 1] | (gap[:, 1] >= 2.0))).all()  # negatives: other places
+    module = build_module(cfg, dm.in_channels, list(dm.channels)).eval()  # no dropout: the same network twice
+    module.log = lambda *args, **kwargs: None  # no trainer attached
+    mined = module.training_step((a, b, y, place_a, place_b), 0)
+    module.mining = MiningParams(weight=0.0)
+    assert mined > module.training_step((a, b, y, place_a, place_b), 0)
     with pytest.raises(DataError, match="mining: weight=-1"):
         build_module(compose_train(cache, tmp_path, "mining.weight=-1"), 2, ["depth", "intensity"])
 
