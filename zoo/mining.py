@@ -48,6 +48,8 @@ def hard_negative_loss(head: Head, anchors: torch.Tensor, candidates: torch.Tens
     """The head's loss on each anchor descriptor paired with its hardest negative among `candidates`. The
     choice is made without gradients, in blocks of anchors; the loss of the chosen pairs has them. Zero (in
     the graph) if no anchor has a candidate of another place."""
+    if len(anchors) == 0:
+        return anchors.sum() * 0
     block = max(1, BLOCK_PAIRS // max(1, len(candidates)))
     rows, cols = [], []
     with torch.no_grad():

@@ -57,7 +57,8 @@ def test_training_items_follow_the_weights_not_the_sizes(tmp_path):
     assert abs((drawn < size_a).mean() - 0.75) < 0.03
     a, b, y, *_ = next(iter(loader))
     assert a.shape == (8, 2, 2, 64, 64) and (y == np.array([1, 0])).all()
-    places = [dm.parts[k].datasets["train"].store.places(np.arange(50)) for k in "ab"]
+    stores = [dm.parts[k].datasets["train"].store for k in "ab"]
+    places = [store.places(np.arange(len(store))) for store in stores]
     assert (places[0][:, :2].max(0) < places[1][:, :2].min(0)).all()  # parts are other places
     only_b = MixDataModule(parts, weights={"a": 0.0, "b": 1.0}, num_workers=0)
     only_b.setup()

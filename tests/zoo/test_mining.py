@@ -52,8 +52,10 @@ def test_the_loss_is_the_heads_loss_on_the_hardest_pairs_and_trains_only_those()
 def test_blocks_of_anchors_choose_as_one_block(monkeypatch):
     head = HingeHead(descriptor_size=2, trunk_size=2, dim=2, margin=100.0)
     whole = hard_negative_loss(head, *_descriptors(), ANCHORS, CANDIDATES, min_distance=2.0)
-    monkeypatch.setattr("zoo.mining.BLOCK_PAIRS", 1)  # one anchor per block
-    torch.testing.assert_close(hard_negative_loss(head, *_descriptors(), ANCHORS, CANDIDATES, min_distance=2.0), whole)
+    for pairs in (1, 10):  # blocks of one anchor; of two, the last one short
+        monkeypatch.setattr("zoo.mining.BLOCK_PAIRS", pairs)
+        torch.testing.assert_close(hard_negative_loss(head, *_descriptors(), ANCHORS, CANDIDATES, min_distance=2.0),
+                                   whole)
 
 
 def test_no_anchor_with_a_candidate_of_another_place_gives_zero_in_the_graph():
@@ -63,6 +65,7 @@ def test_no_anchor_with_a_candidate_of_another_place_gives_zero_in_the_graph():
     assert loss == 0 and loss.requires_grad
     loss.backward()
     assert (anchors.grad == 0).all()
+    assert hard_negative_loss(head, anchors[:0], candidates, ANCHORS[:0], CANDIDATES, min_distance=2.0) == 0
 
 
 def test_bad_values_name_the_key():

@@ -25,6 +25,7 @@ def _train_rate(module: DescriptorModule, batch: int, steps: int, bf16: bool) ->
     track = torch.arange(3 * batch).view(batch, 3)
     place_a, place_b = (torch.zeros(batch, 2, 5, dtype=torch.long) for _ in range(2))
     place_a[..., 1], place_b[..., 1] = track[:, :2], track[:, [0, 2]]
+    place_a[..., 0], place_b[..., 0] = place_a[..., 1], place_b[..., 1]  # every track its own sequence
     module.train()
 
     def step():
