@@ -1,6 +1,6 @@
 # @package _global_
-# The long preset: the default recipe with 3x the simulated training sequences and 4x the steps, under
-# an hour on a 2-core CPU (DenseNet + metric, ~4.5 steps/s with augmentation) including extraction,
+# The long preset: the default recipe with 3x the simulated training sequences and 4x the steps, about
+# an hour on a 2-core CPU (DenseNet + metric, ~4 steps/s with augmentation and mining) including extraction,
 # within a 2 h budget; validation every 1000 steps. For the simulator only (data=synthetic, the default:
 # its sequences are simulator seeds): python -m zoo.train experiment=long
 data:
