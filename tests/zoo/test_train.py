@@ -1,5 +1,6 @@
 """The training entry point: every backbone x head under Hydra, overfitting, checkpoints, sweeps."""
 import json
+import re
 import subprocess
 import sys
 
@@ -166,7 +167,8 @@ def test_ddp_ranks_extract_their_shares_of_a_fresh_cache(tmp_path):
     res = _cli("trainer=ddp", *TINY_DATA, "data.sequences.train=[0,1]", "data.sequences.test=[2,3]", *SHORT,
                "test=false", f"paths.cache_dir={tmp_path / 'cache'}", f"hydra.run.dir={tmp_path / 'run'}")
     assert res.returncode == 0, res.stderr[-3000:]
-    shares = {line.split(":")[0]: line.split(": ")[-1] for line in res.stdout.splitlines() if line.startswith("rank ")}
+    # the ranks print at once: their lines may run into each other, so each is read by its own pattern
+    shares = dict(re.findall(r"(rank \d of 2): extracting \d+ parts of \w+: (\w+/\d{3}(?:, \w+/\d{3})*)", res.stdout))
     # every other part of train 000-001, val 000, test 000-001 to each rank
     assert shares == {"rank 0 of 2": "train/000, val/000, test/001", "rank 1 of 2": "train/001, test/000"}, res.stdout
     assert json.loads((tmp_path / "run" / "metrics.json").read_text())["steps"] == 4
