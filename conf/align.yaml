@@ -33,3 +33,5 @@ ransac:
   iterations: 100000
   confidence: 0.999
   seed: 0
+  edge_length: null   # Open3D's edge-length checker (its default 0.9); null: off
+  distance_check: false  # Open3D's distance checker at the threshold

@@ -1,6 +1,6 @@
 # python -m zoo.register ckpts=[PATH,...] handcrafted=[fpfh] data=... [registration.min_distance=10]
 # Whole-scan registration of test-sequence scan pairs at least min_distance apart, every method on the
-# same pairs and keypoints. Simulated sequences need enough frames: data.source.frames=40.
+# same pairs and keypoints. Simulated sequences need enough frames: data.source.frames=30.
 defaults:
   - _self_
   - sensor: hdl64e
@@ -15,6 +15,8 @@ keypoint_radius: ${data.keypoints.radius}   # uniform-sampling leaf on the whole
 max_pairs: null                   # stop after this many pairs
 registration:
   min_distance: 10.0   # m between the sensor positions of a pair
+  mutual: true         # keep a match only if each side is among the other's top_k best
+  top_k: 1             # matches per source keypoint
   icp: true            # refine RANSAC's motion with point-to-plane ICP
   icp_voxel: 0.3
   icp_distance: 1.0
@@ -25,3 +27,5 @@ ransac:
   iterations: 100000
   confidence: 0.999
   seed: 0
+  edge_length: 0.9     # Open3D's edge-length checker, as in its global registration; null: off
+  distance_check: true # Open3D's distance checker at the threshold

@@ -1,9 +1,11 @@
 """Rigid motion from point correspondences, and its error against the ground truth (the paper's t_e, r_e).
 
 `kabsch` is the least-squares motion of all correspondences (Kabsch / Umeyama without scale);
-`ransac` filters them with Open3D's correspondence RANSAC and fits the least-squares motion of the
-inliers (Open3D's own estimate rests on three correspondences only). A motion that cannot be estimated (fewer than three
-correspondences, or RANSAC finding no consensus) is a (4, 4) matrix of NaN, so its errors are NaN too.
+`ransac` filters them with Open3D's correspondence RANSAC (optionally pruning samples with Open3D's
+edge-length and distance checkers, as its global registration does) and fits the least-squares motion
+of the inliers (Open3D's own estimate rests on three correspondences only). A motion that cannot be
+estimated (fewer than three correspondences, or RANSAC finding no consensus) is a (4, 4) matrix of NaN,
+so its errors are NaN too.
 """
 from __future__ import annotations
 
@@ -19,12 +21,17 @@ FAILED = np.full((4, 4), np.nan)
 
 @dataclass(frozen=True)
 class RansacParams:
-    """Config key `ransac`: inlier `threshold` (m) and Open3D's convergence criteria."""
+    """Config key `ransac`: inlier `threshold` (m), Open3D's convergence criteria, and its checkers:
+    `edge_length` (a sample is kept when each edge between its points is at least this share of the
+    matching edge on the other side; None: off) and `distance_check` (all sample points within `threshold`
+    after the sample's motion)."""
 
     threshold: float = 0.3
     iterations: int = 100000
     confidence: float = 0.999
     seed: int = 0
+    edge_length: float | None = None
+    distance_check: bool = False
 
     def __post_init__(self) -> None:
         if not self.threshold > 0:
@@ -32,6 +39,22 @@ class RansacParams:
         if self.iterations < 1 or not 0 < self.confidence < 1:
             raise DataError(f"ransac: iterations={self.iterations}, confidence={self.confidence}; "
                             "need iterations >= 1 and 0 < confidence < 1")
+        if self.edge_length is not None and not 0 < self.edge_length < 1:
+            raise DataError(f"ransac.edge_length={self.edge_length}: the edge-length similarity must lie in (0, 1) "
+                            "(Open3D's default 0.9), or null for no check")
+
+    def describe(self) -> str:
+        """The settings in words, for reports."""
+        checks = ([f", edge-length check {self.edge_length}"] if self.edge_length else []) + (
+            [", distance check"] if self.distance_check else [])
+        return (f"inlier threshold {self.threshold} m, at most {self.iterations} iterations, confidence "
+                f"{self.confidence}" + "".join(checks))
+
+    def checkers(self) -> list:
+        """Open3D's correspondence checkers these settings ask for."""
+        reg = o3d.pipelines.registration
+        return ([reg.CorrespondenceCheckerBasedOnEdgeLength(self.edge_length)] if self.edge_length else []) + (
+            [reg.CorrespondenceCheckerBasedOnDistance(self.threshold)] if self.distance_check else [])
 
 
 def kabsch(src: np.ndarray, dst: np.ndarray) -> np.ndarray:
@@ -63,7 +86,7 @@ def ransac(src: np.ndarray, dst: np.ndarray, params: RansacParams) -> tuple[np.n
     pairs = o3d.utility.Vector2iVector(np.repeat(np.arange(len(src), dtype=np.int32)[:, None], 2, 1))
     o3d.utility.random.seed(params.seed)
     fit = reg.registration_ransac_based_on_correspondence(
-        *clouds, pairs, params.threshold, reg.TransformationEstimationPointToPoint(False), 3, [],
+        *clouds, pairs, params.threshold, reg.TransformationEstimationPointToPoint(False), 3, params.checkers(),
         reg.RANSACConvergenceCriteria(params.iterations, params.confidence))
     if len(fit.correspondence_set) < 3:
         return FAILED.copy(), np.zeros(len(src), bool)

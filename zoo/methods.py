@@ -26,8 +26,10 @@ def checkpoint_files(entries: list[str]) -> list[Path]:
 
 
 def method_name(d: LearnedDescriptor) -> str:
-    """'DenseNet+MetricHead', with the channels where not both."""
-    return d.name + ("" if len(d.channels) == len(CHANNELS) else f" ({'+'.join(d.channels)} only)")
+    """'DenseNet+MetricHead', with the channels where not both and the patch frame where not `view`."""
+    notes = [] if len(d.channels) == len(CHANNELS) else [f"{'+'.join(d.channels)} only"]
+    notes += [] if d.patch.frame == "view" else [f"{d.patch.frame} frame"]
+    return d.name + (f" ({', '.join(notes)})" if notes else "")
 
 
 def descriptors(ckpts: list[str], handcrafted: list[str], radius: float) -> tuple[dict[str, Descriptor], dict[str, Path]]:

@@ -2,9 +2,10 @@
 on the same scan pairs and keypoints (see `zoo.registration`).
 
 Pairs: in each test sequence of the data config (a folder: all its frames), each frame with the first
-later frame at least `registration.min_distance` away. Writes `metrics.json`
-(`register/<method>/recall`, `rte_cm`, `rre_deg` over the registered pairs, `seconds_per_pair`),
-`report.md` and `results.csv` (a row per method and pair).
+later frame at least `registration.min_distance` away; scan b of a pair is matched onto scan a. Writes
+`metrics.json` (`register/<method>/recall`, `rte_cm`, `rre_deg` over the registered pairs,
+`seconds_per_pair`, and per pair on average `matches`, `true_matches`, `inliers`), `report.md` and
+`results.csv` (a row per method and pair).
 """
 from __future__ import annotations
 
@@ -55,26 +56,32 @@ def main(cfg: DictConfig) -> None:
                    "rre_deg": float(rre[ok].mean()) if ok.any() else float("nan"),
                    "seconds_per_pair": float(np.mean([r.seconds for r in res])),
                    "matches": float(np.mean([r.matches for r in res])),
+                   "true_matches": float(np.mean([r.true_matches for r in res])),
                    "inliers": float(np.mean([r.inliers for r in res]))}
         metrics |= {f"register/{name}/{k}": v for k, v in summary.items()}
         rows.append((name, summary))
     with open(run_dir / "results.csv", "w", newline="") as f:
         writer = csv.writer(f)
         writer.writerow(["method", "sequence", "frame_a", "frame_b", "rte_m", "rre_deg", "success", "matches",
-                         "inliers", "seconds"])
+                         "true_matches", "inliers", "seconds"])
         for name, res in results.items():
             for (seq, i, j), r in zip(pairs, res):
                 writer.writerow([name, seq.name, i, j, f"{r.rte:.4f}", f"{r.rre:.4f}", int(r.success(params)),
-                                 r.matches, r.inliers, f"{r.seconds:.3f}"])
+                                 r.matches, r.true_matches, r.inliers, f"{r.seconds:.3f}"])
     table = "\n".join(f"| {n} | {100 * s['recall']:.1f} | {s['rte_cm']:.1f} | {s['rre_deg']:.2f} | "
-                      f"{s['matches']:.0f} | {s['inliers']:.0f} | {s['seconds_per_pair']:.2f} |" for n, s in rows)
+                      f"{s['matches']:.1f} | {s['true_matches']:.1f} | {s['inliers']:.1f} | "
+                      f"{s['seconds_per_pair']:.2f} |" for n, s in rows)
+    matching = "mutual" if params.mutual else "one-way"
+    matching += " best match" if params.top_k == 1 else f" top-{params.top_k} matches"
     report = (f"# Registration of {len(pairs)} scan pairs of {dm.name} at least {params.min_distance:g} m apart\n\n"
-              f"| method | recall (%) | RTE (cm) | RRE (deg) | mutual matches | RANSAC inliers | s / pair |\n"
-              f"|---|---|---|---|---|---|---|\n{table}\n\n"
+              f"| method | recall (%) | RTE (cm) | RRE (deg) | matches | true matches | RANSAC inliers | s / pair |\n"
+              f"|---|---|---|---|---|---|---|---|\n{table}\n\n"
               f"Success: RTE < {params.max_rte:g} m and RRE < {params.max_rre:g} deg; RTE and RRE are means over the "
               f"registered pairs. Keypoints: uniform sampling (leaf {cfg.keypoint_radius} m, at least "
               f"{key_params.min_points} points in the {dm.patch.cube_size} m cube), the same for every method; "
-              f"mutual matches; Open3D correspondence RANSAC (inlier threshold {ransac_params.threshold} m)"
+              f"{matching} of each keypoint of scan b among scan a's; "
+              f"true matches: matches that the true motion brings within the RANSAC threshold of each other. "
+              f"Open3D correspondence RANSAC ({ransac_params.describe()})"
               + (f", then point-to-plane ICP ({params.icp_voxel} m voxels)" if params.icp else "")
               + f"; handcrafted radius {cfg.radius} m. Time per pair: describing both scans, matching, RANSAC"
               + (" and ICP" if params.icp else "") + ".\n")

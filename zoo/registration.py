@@ -1,7 +1,7 @@
 """Whole-scan registration from descriptor matches (the protocol of FCGF and later papers on KITTI):
-scan pairs at least `min_distance` apart, the same uniformly sampled keypoints for every method, mutual
-matches, Open3D correspondence RANSAC, optional point-to-plane ICP on the full scans; a pair is
-registered when RTE < `max_rte` and RRE < `max_rre`."""
+scan pairs at least `min_distance` apart, the same uniformly sampled keypoints for every method, the
+`top_k` best matches of each source keypoint (kept only where mutual if `mutual`), Open3D correspondence
+RANSAC, optional point-to-plane ICP on the full scans; a pair is registered when RTE < `max_rte` and RRE < `max_rre`."""
 from __future__ import annotations
 
 import time
@@ -12,7 +12,7 @@ import open3d as o3d
 
 from datamodules.errors import DataError
 from datamodules.scans.scan import Scan
-from zoo.alignment import RansacParams, motion_errors, ransac
+from zoo.alignment import RansacParams, motion_errors, ransac, transform
 from zoo.api import Descriptor
 
 
@@ -21,6 +21,8 @@ class RegistrationParams:
     """Config key `registration`."""
 
     min_distance: float = 10.0   # sensor positions of a pair at least this far apart (m)
+    mutual: bool = True          # keep a match only if each side is among the other's top_k best
+    top_k: int = 1               # matches per source keypoint
     icp: bool = True             # refine with point-to-plane ICP on the full scans
     icp_voxel: float = 0.3       # ICP runs on the scans downsampled to this voxel (m)
     icp_distance: float = 1.0    # ICP correspondence distance (m)
@@ -30,6 +32,8 @@ class RegistrationParams:
     def __post_init__(self) -> None:
         if not self.min_distance > 0 or not self.icp_voxel > 0 or not self.icp_distance > 0:
             raise DataError("registration: min_distance, icp_voxel and icp_distance must be > 0 (m)")
+        if self.top_k < 1:
+            raise DataError(f"registration.top_k={self.top_k}: must be >= 1")
 
 
 def distant_pairs(poses: np.ndarray, min_distance: float) -> list[tuple[int, int]]:
@@ -59,11 +63,13 @@ def refine(a: Scan, b: Scan, motion: np.ndarray, params: RegistrationParams) -> 
 
 @dataclass(frozen=True)
 class PairResult:
-    """One scan pair registered by one descriptor: errors (m, deg), correspondences, inliers, seconds."""
+    """One scan pair registered by one descriptor: errors (m, deg), correspondences, those that the true
+    motion brings within the RANSAC threshold of each other (`true_matches`), RANSAC inliers, seconds."""
 
     rte: float
     rre: float
     matches: int
+    true_matches: int
     inliers: int
     seconds: float
 
@@ -73,14 +79,16 @@ class PairResult:
 
 def register_pair(d: Descriptor, a: Scan, b: Scan, keys: tuple[np.ndarray, np.ndarray], truth: np.ndarray,
                   ransac_params: RansacParams, params: RegistrationParams) -> PairResult:
-    """Register scan b onto scan a (true motion `truth`: b's sensor frame -> a's) with descriptor `d`
-    at the keypoints `keys` of a and b."""
+    """Register scan b (the source) onto scan a (true motion `truth`: b's sensor frame -> a's) with
+    descriptor `d` at the keypoints `keys` of a and b."""
     start = time.perf_counter()
     fa, fb = d.describe(a, keys[0]), d.describe(b, keys[1])
-    m = d.match(fb, fa)
-    motion, inliers = ransac(fb.keypoints[m.a], fa.keypoints[m.b], ransac_params)
+    m = d.match(fb, fa, mutual=params.mutual, top_k=params.top_k)
+    src, dst = fb.keypoints[m.a], fa.keypoints[m.b]
+    motion, inliers = ransac(src, dst, ransac_params)
     if params.icp and np.isfinite(motion).all():
         motion = refine(a, b, motion, params)
     seconds = time.perf_counter() - start
     t_e, r_e = motion_errors(motion, truth)
-    return PairResult(t_e, float(np.degrees(r_e)), len(m), int(inliers.sum()), seconds)
+    true = int((np.linalg.norm(transform(truth, src) - dst, axis=1) < ransac_params.threshold).sum())
+    return PairResult(t_e, float(np.degrees(r_e)), len(m), true, int(inliers.sum()), seconds)

@@ -9,6 +9,7 @@ import pytest
 import torch
 from scipy.spatial.transform import Rotation
 
+from datamodules.errors import DataError
 from datamodules.scans.scan import Scan
 from datamodules.scans.synthetic.sequence import SyntheticSequence
 from tests.conftest import REPO
@@ -55,6 +56,26 @@ def test_exact_correspondences_give_the_motion_exactly_raw_and_after_ransac():
     motion, inliers = ransac(src, wrong, RansacParams())
     np.testing.assert_allclose(motion, truth, atol=1e-9)
     assert inliers[60:].all() and not inliers[:60].any() and motion_errors(kabsch(src, wrong), truth)[0] > 0.1
+
+
+def test_open3d_checkers_keep_ransac_exact_among_mostly_wrong_correspondences():
+    rng = np.random.default_rng(1)
+    src = rng.uniform(-20, 20, (400, 3))
+    truth = _motion([0.8, 0.05, -0.02], [9.0, 1.0, 0.1])
+    dst = rng.uniform(-20, 20, (400, 3))
+    dst[:20] = transform(truth, src[:20])  # 5 % right
+    params = RansacParams(threshold=0.3, edge_length=0.9, distance_check=True)
+    motion, inliers = ransac(src, dst, params)
+    np.testing.assert_allclose(motion, truth, atol=1e-9)
+    assert inliers[:20].all() and not inliers[20:].any()
+    assert "edge-length check 0.9, distance check" in params.describe()
+    # every edge shrinks by 0.8: plain RANSAC fits some motion, the edge-length check refuses every sample
+    src = rng.uniform(-5, 5, (400, 3))
+    assert np.isfinite(ransac(src, 0.8 * src, RansacParams(threshold=0.3, iterations=2000))[0]).all()
+    motion, inliers = ransac(src, 0.8 * src, RansacParams(threshold=0.3, iterations=2000, edge_length=0.9))
+    assert np.isnan(motion).all() and not inliers.any()
+    with pytest.raises(DataError, match="ransac.edge_length=1.5: the edge-length similarity must lie in"):
+        RansacParams(edge_length=1.5)
 
 
 def test_fewer_than_three_correspondences_are_a_failure_not_a_crash():

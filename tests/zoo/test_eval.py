@@ -2,12 +2,15 @@ import csv
 import json
 import subprocess
 import sys
+from types import SimpleNamespace
 
 import pytest
 import torch
 
+from datamodules.patches import PatchParams
 from tests.conftest import REPO
 from tests.zoo.test_train import SHORT, TINY_DATA
+from zoo.methods import method_name
 
 
 def _run(module, *args):
@@ -23,6 +26,13 @@ def trained(tmp_path_factory):
     res = _run("zoo.train", *TINY_DATA, *SHORT, cache, "test=false", f"hydra.run.dir={root / 'train'}")
     assert res.returncode == 0, res.stderr[-2000:]
     return cache, root / "train"
+
+
+def test_method_names_tell_channels_and_patch_frame_apart():
+    both, view = ("depth", "intensity"), PatchParams()
+    assert method_name(SimpleNamespace(name="DenseNet+MetricHead", channels=both, patch=view)) == "DenseNet+MetricHead"
+    assert method_name(SimpleNamespace(name="ResNet8+Hinge", channels=("depth",), patch=PatchParams(frame="sensor"))
+                       ) == "ResNet8+Hinge (depth only, sensor frame)"
 
 
 # SHOT and 3DSC go the same way as FPFH and have their own tests (test_handcrafted.py); all three: slow.

@@ -23,24 +23,31 @@ def test_pairs_take_the_first_frame_far_enough_away():
     assert pairs[0] == (0, 13) and pairs[-1] == (16, 29) and len(pairs) == 17
 
 
-@pytest.mark.parametrize("icp", [False, True])
-def test_a_scan_moved_by_a_known_motion_is_registered(icp):
+@pytest.mark.parametrize("icp,matching", [(False, {}), (True, {}), (False, {"mutual": False, "top_k": 3}),
+                                          (False, {"top_k": 3})])
+def test_a_scan_moved_by_a_known_motion_is_registered(icp, matching):
     a = SyntheticSequence("hdl64e", seed=4, frames=1)[0]
     motion = np.eye(4)
     motion[:3, :3] = Rotation.from_euler("z", 20, degrees=True).as_matrix()
     motion[:3, 3] = [3.0, -1.0, 0.2]
     inv = np.linalg.inv(motion)  # b's points are a's seen from the moved sensor: p_a = motion @ p_b
     b = Scan((a.points @ inv[:3, :3].T + inv[:3, 3]).astype(np.float32), a.intensity, np.eye(4), "hdl64e")
-    keys_a = a.points[::600].astype(np.float64)
-    keys_b = keys_a @ inv[:3, :3].T + inv[:3, 3]
+    keys_a = a.points[::300].astype(np.float64)  # a denser target: every other one is a source keypoint's
+    keys_b = keys_a[::2] @ inv[:3, :3].T + inv[:3, 3]
     r = register_pair(Descriptor.handcrafted("shot", radius=1.6), a, b, (keys_a, keys_b), motion,
-                      RansacParams(threshold=0.1), RegistrationParams(icp=icp))
+                      RansacParams(threshold=0.1), RegistrationParams(icp=icp, **matching))
     assert r.success(RegistrationParams()) and r.rte < 0.05 and r.rre < 0.5 and r.inliers >= 3
+    if not matching.get("mutual", True):  # one-way: every source keypoint keeps its 3 best
+        assert r.matches == 3 * len(keys_b)
+    # exact keypoints and RANSAC's motion ~ the true one: its inliers are true matches (not so in general)
+    assert r.inliers <= r.true_matches <= r.matches and r.true_matches >= 0.9 * r.inliers
 
 
 def test_bad_values_and_pairs_that_do_not_exist(tmp_path):
     with pytest.raises(DataError, match="min_distance, icp_voxel and icp_distance must be > 0"):
         RegistrationParams(min_distance=0)
+    with pytest.raises(DataError, match="registration.top_k=0: must be >= 1"):
+        RegistrationParams(top_k=0)
     res = subprocess.run([sys.executable, "-m", "zoo.register", "data.source.frames=5", "data.sequences.test=[3]",
                           f"hydra.run.dir={tmp_path}"], cwd=REPO, capture_output=True, text=True, timeout=300)
     assert res.returncode == 2 and "no two frames of the test sequences are that far apart" in res.stderr
