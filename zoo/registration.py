@@ -30,8 +30,9 @@ class RegistrationParams:
     max_rre: float = 5.0         # ... and rotation error below (deg)
 
     def __post_init__(self) -> None:
-        if not self.min_distance > 0 or not self.icp_voxel > 0 or not self.icp_distance > 0:
-            raise DataError("registration: min_distance, icp_voxel and icp_distance must be > 0 (m)")
+        for key in ("min_distance", "icp_voxel", "icp_distance"):
+            if not getattr(self, key) > 0:
+                raise DataError(f"registration.{key}={getattr(self, key)}: must be > 0 (m)")
         if self.top_k < 1:
             raise DataError(f"registration.top_k={self.top_k}: must be >= 1")
 

@@ -44,8 +44,8 @@ def test_a_scan_moved_by_a_known_motion_is_registered(icp, matching):
 
 
 def test_bad_values_and_pairs_that_do_not_exist(tmp_path):
-    with pytest.raises(DataError, match="min_distance, icp_voxel and icp_distance must be > 0"):
-        RegistrationParams(min_distance=0)
+    with pytest.raises(DataError, match=r"registration.icp_voxel=0: must be > 0 \(m\)"):
+        RegistrationParams(icp_voxel=0)
     with pytest.raises(DataError, match="registration.top_k=0: must be >= 1"):
         RegistrationParams(top_k=0)
     res = subprocess.run([sys.executable, "-m", "zoo.register", "data.source.frames=5", "data.sequences.test=[3]",
