@@ -108,9 +108,9 @@ def fidelity(ckpt: str, data: DictConfig, cfg: DictConfig) -> dict[str, float]:
 def run(cfg: DictConfig, data: DictConfig) -> tuple[dict[str, float], str]:
     torch.manual_seed(0)
     x = torch.rand(cfg.patches, 2, 64, 64)
-    peaks = {"fp32": matmul_peak(torch.float32), "bf16": matmul_peak(torch.bfloat16)}
+    bf16 = torch.cpu._is_avx512_bf16_supported()  # without bfloat16 units a bf16 matmul is emulated, ~50x slower
+    peaks = {"fp32": matmul_peak(torch.float32)} | ({"bf16": matmul_peak(torch.bfloat16)} if bf16 else {})
     metrics = {f"inference/peak_{k}_gflops": v / 1e9 for k, v in peaks.items()}
-    bf16 = torch.cpu._is_avx512_bf16_supported()
     precision = "bf16" if bf16 else "fp32"
     sections = []
     for backbone in cfg.backbones:
@@ -140,7 +140,8 @@ def run(cfg: DictConfig, data: DictConfig) -> tuple[dict[str, float], str]:
                         "| path | FPR95 (%) | vs eager fp32 (points) |\n|---|---|---|\n"
                         + "\n".join(f"| {n} | {100 * v:.3f} | {100 * (v - reference):+.3f} |" for n, v in fprs.items())
                         + "\n")
+    peak = ", ".join(f"{v / 1e9:.0f} GFLOP/s {k}" for k, v in peaks.items())
     report = (f"## Inference ({cfg.patches:,} random patches, {torch.get_num_threads()} threads; matmul peak "
-              f"{peaks['fp32'] / 1e9:.0f} GFLOP/s fp32, {peaks['bf16'] / 1e9:.0f} GFLOP/s bf16)\n\n"
+              f"{peak}{'' if bf16 else '; no bfloat16 units'})\n\n"
               + "\n".join(sections))
     return metrics, report
