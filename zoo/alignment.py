@@ -76,6 +76,11 @@ def transform(motion: np.ndarray, points: np.ndarray) -> np.ndarray:
     return np.asarray(points, np.float64) @ motion[:3, :3].T + motion[:3, 3]
 
 
+def within(motion: np.ndarray, src: np.ndarray, dst: np.ndarray, threshold: float) -> np.ndarray:
+    """(K,) mask of the rows `src[i] <-> dst[i]` that `motion` brings within `threshold` of each other."""
+    return np.linalg.norm(transform(motion, src) - dst, axis=1) < threshold
+
+
 def ransac(src: np.ndarray, dst: np.ndarray, params: RansacParams) -> tuple[np.ndarray, np.ndarray]:
     """Open3D correspondence RANSAC over rows `src[i] <-> dst[i]`: the least-squares (4, 4) motion of its
     inliers (NaN on failure) and the (K,) inlier mask (within `params.threshold` after RANSAC's motion)."""
@@ -90,7 +95,7 @@ def ransac(src: np.ndarray, dst: np.ndarray, params: RansacParams) -> tuple[np.n
         reg.RANSACConvergenceCriteria(params.iterations, params.confidence))
     if len(fit.correspondence_set) < 3:
         return FAILED.copy(), np.zeros(len(src), bool)
-    inliers = np.linalg.norm(transform(np.asarray(fit.transformation), src) - dst, axis=1) < params.threshold
+    inliers = within(np.asarray(fit.transformation), src, dst, params.threshold)
     return kabsch(src[inliers], dst[inliers]), inliers
 
 

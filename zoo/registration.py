@@ -12,7 +12,7 @@ import open3d as o3d
 
 from datamodules.errors import DataError
 from datamodules.scans.scan import Scan
-from zoo.alignment import RansacParams, motion_errors, ransac, transform
+from zoo.alignment import RansacParams, motion_errors, ransac, within
 from zoo.api import Descriptor
 
 
@@ -91,5 +91,5 @@ def register_pair(d: Descriptor, a: Scan, b: Scan, keys: tuple[np.ndarray, np.nd
         motion = refine(a, b, motion, params)
     seconds = time.perf_counter() - start
     t_e, r_e = motion_errors(motion, truth)
-    true = int((np.linalg.norm(transform(truth, src) - dst, axis=1) < ransac_params.threshold).sum())
+    true = int(within(truth, src, dst, ransac_params.threshold).sum())
     return PairResult(t_e, float(np.degrees(r_e)), len(m), true, int(inliers.sum()), seconds)
