@@ -22,7 +22,7 @@ from typing import NamedTuple
 
 import hydra
 import numpy as np
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 from tqdm import tqdm
 
 from datamodules.configs import CONFIG_DIR
@@ -32,8 +32,8 @@ from datamodules.scans.scan import Scan
 from datamodules.scans.sequence import ScanSequence
 from zoo.alignment import RansacParams, kabsch, motion_errors, ransac, transform
 from zoo.api import Descriptor, Features
-from zoo.app import clean_errors, evaluation_data, write_outputs
-from zoo.methods import descriptors
+from zoo.app import clean_errors, config_params, evaluation_data, write_outputs
+from zoo.methods import checkpoint_note, descriptors
 from zoo.objects import ObjectParams, SceneObject, object_source, static_objects
 from zoo.plots import alignment_figure
 
@@ -152,10 +152,9 @@ def collect(cfg: DictConfig, compared: dict[str, Descriptor], sequences: list[Sc
 def main(cfg: DictConfig) -> None:
     dm = evaluation_data(cfg.data)
     check_config(cfg)
-    compared, _ = descriptors(cfg.ckpts, cfg.handcrafted, cfg.radius)
-    object_cfg = OmegaConf.to_container(cfg.objects)
-    params = ObjectParams(**{**object_cfg, "classes": tuple(object_cfg["classes"])})
-    ransac_params = RansacParams(**cfg.ransac)
+    compared, files = descriptors(cfg.ckpts, cfg.handcrafted, cfg.radius)
+    params = config_params(ObjectParams, cfg.objects, "objects")
+    ransac_params = config_params(RansacParams, cfg.ransac, "ransac")
     seen, aligned, sources = collect(cfg, compared, dm.build("test"), params, ransac_params)
     run_dir = Path(cfg.paths.output_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
@@ -174,7 +173,7 @@ def main(cfg: DictConfig) -> None:
         alignment_figure(a, b, after, r.src, r.dst, r.inliers, title).savefig(run_dir / figures[-1], dpi=100)
     text = report(cfg, f"{dm.name} ({cfg.sensor.name})", params, sources, ransac_params, seen, aligned[best], errors,
                   metrics, best, figures)
-    write_outputs(run_dir, metrics, text)
+    write_outputs(run_dir, metrics, text + checkpoint_note(files))
 
 
 def summary(errors: dict[str, np.ndarray], aligned: dict[str, list[ObjectAlignment]]) -> dict[str, float]:

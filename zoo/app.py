@@ -7,10 +7,12 @@ import math
 import sys
 from collections.abc import Callable
 from pathlib import Path
+from typing import TypeVar
 
 from hydra.errors import InstantiationException
 from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf, open_dict
+from omegaconf.errors import OmegaConfBaseException
 
 from datamodules.datamodule import PatchPairDataModule
 from datamodules.errors import DataError
@@ -33,6 +35,20 @@ def clean_errors(task: Callable) -> Callable:
             sys.exit(2)
 
     return wrapper
+
+
+T = TypeVar("T")
+
+
+def config_params(cls: type[T], node: DictConfig, key: str) -> T:
+    """The dataclass `cls` of config node `key`, each value converted to its field's type first (an
+    OmegaConf structured config; lists become tuples); a value that does not convert, or a key `cls`
+    lacks, names `key.<field>`."""
+    try:
+        values = OmegaConf.to_container(OmegaConf.merge(OmegaConf.structured(cls), node))
+    except OmegaConfBaseException as err:
+        raise DataError(f"{key}.{err.full_key}: {str(err.msg).splitlines()[0]}") from None
+    return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in values.items()})
 
 
 def check_choices(values, choices, key: str) -> None:

@@ -25,7 +25,7 @@ from datamodules.datamodule import PatchPairDataModule
 from datamodules.errors import DataError
 from zoo.app import clean_errors, evaluation_data, write_outputs
 from zoo.learned import LearnedDescriptor
-from zoo.methods import descriptors
+from zoo.methods import checkpoint_note, descriptors
 from zoo.metrics import fpr_at_tpr
 from zoo.observations import pair_scores
 from zoo.plots import roc_figure
@@ -88,7 +88,8 @@ def main(cfg: DictConfig) -> None:
     report = (f"# FPR95 on {len(pairs):,} fixed test pairs of {dm.name} (half matching)\n\n"
               f"| method | feature size | FPR95 (%) | AUC | ms per keypoint |\n|---|---|---|---|---|\n{table}\n\n"
               f"handcrafted radius {cfg.radius} m, same keypoints as the patches; time per keypoint includes "
-              "patch extraction or normals and neighbour search.\n\n![ROC](roc.png)\n")
+              "patch extraction or normals and neighbour search.\n" + checkpoint_note(sources)
+              + "\n![ROC](roc.png)\n")
     write_outputs(run_dir, metrics, report)
 
 

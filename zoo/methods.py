@@ -48,3 +48,8 @@ def descriptors(ckpts: list[str], handcrafted: list[str], radius: float) -> tupl
     if not out:
         raise DataError("no method to compare: give ckpts=[RUN,...] and/or handcrafted=[fpfh,shot,3dsc]")
     return out, files
+
+
+def checkpoint_note(files: dict[str, Path]) -> str:
+    """A report's line naming each learned method's checkpoint ('' where there is none)."""
+    return "Checkpoints: " + "; ".join(f"{name} `{path}`" for name, path in files.items()) + ".\n" if files else ""

@@ -21,8 +21,8 @@ from datamodules.configs import CONFIG_DIR
 from datamodules.errors import DataError
 from datamodules.keypoints import KeypointParams, sample_keypoints
 from zoo.alignment import RansacParams
-from zoo.app import clean_errors, evaluation_data, write_outputs
-from zoo.methods import descriptors
+from zoo.app import clean_errors, config_params, evaluation_data, write_outputs
+from zoo.methods import checkpoint_note, descriptors
 from zoo.registration import PairResult, RegistrationParams, distant_pairs, register_pair
 
 
@@ -30,9 +30,9 @@ from zoo.registration import PairResult, RegistrationParams, distant_pairs, regi
 @clean_errors
 def main(cfg: DictConfig) -> None:
     dm = evaluation_data(cfg.data)
-    params = RegistrationParams(**cfg.registration)
-    ransac_params = RansacParams(**cfg.ransac)
-    compared, _ = descriptors(cfg.ckpts, cfg.handcrafted, cfg.radius)
+    params = config_params(RegistrationParams, cfg.registration, "registration")
+    ransac_params = config_params(RansacParams, cfg.ransac, "ransac")
+    compared, files = descriptors(cfg.ckpts, cfg.handcrafted, cfg.radius)
     key_params = KeypointParams(radius=cfg.keypoint_radius, min_points=dm.keypoints.min_points)
     pairs = [(seq, i, j) for seq in dm.build("test") for i, j in distant_pairs(seq.poses, params.min_distance)]
     pairs = pairs[: cfg.max_pairs] if cfg.max_pairs else pairs
@@ -84,7 +84,7 @@ def main(cfg: DictConfig) -> None:
               f"Open3D correspondence RANSAC ({ransac_params.describe()})"
               + (f", then point-to-plane ICP ({params.icp_voxel} m voxels)" if params.icp else "")
               + f"; handcrafted radius {cfg.radius} m. Time per pair: describing both scans, matching, RANSAC"
-              + (" and ICP" if params.icp else "") + ".\n")
+              + (" and ICP" if params.icp else "") + ".\n" + checkpoint_note(files))
     write_outputs(run_dir, metrics, report)
 
 

@@ -50,7 +50,9 @@ def test_eval_on_a_tiny_generated_set_writes_all_its_files(handcrafted, trained,
     rows = list(csv.DictReader(open(out / "results.csv")))
     sizes = {"FPFH": "33", "SHOT": "352", "3DSC": "1980"}
     assert [r["feature_size"] for r in rows] == ["256", *(sizes[h] for h in handcrafted)]
-    assert (out / "roc.png").stat().st_size > 10_000 and "| FPFH | 33 |" in (out / "report.md").read_text()
+    report = (out / "report.md").read_text()
+    assert (out / "roc.png").stat().st_size > 10_000 and "| FPFH | 33 |" in report
+    assert f"Checkpoints: DenseNet+MetricHead `{rows[0]['checkpoint']}`." in report
 
 
 def test_missing_or_foreign_checkpoint(tmp_path):
