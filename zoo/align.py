@@ -172,8 +172,8 @@ def main(cfg: DictConfig) -> None:
         figures.append(f"object_{k:02d}.png")
         alignment_figure(a, b, after, r.src, r.dst, r.inliers, title).savefig(run_dir / figures[-1], dpi=100)
     text = report(cfg, f"{dm.name} ({cfg.sensor.name})", params, sources, ransac_params, seen, aligned[best], errors,
-                  metrics, best, figures)
-    write_outputs(run_dir, metrics, text + checkpoint_note(files))
+                  metrics, best, figures, checkpoint_note(files))
+    write_outputs(run_dir, metrics, text)
 
 
 def summary(errors: dict[str, np.ndarray], aligned: dict[str, list[ObjectAlignment]]) -> dict[str, float]:
@@ -204,8 +204,9 @@ def write_csv(path: Path, seen: list[Observed], aligned: dict[str, list[ObjectAl
 
 def report(cfg: DictConfig, data: str, params: ObjectParams, sources: set[str], ransac_params: RansacParams,
            seen: list[Observed], best_rows: list[ObjectAlignment], errors: dict[str, np.ndarray],
-           metrics: dict[str, float], best: str, figures: list[str]) -> str:
-    """Table III's shape (every method, mean ± std), then Table II (each object, the best method)."""
+           metrics: dict[str, float], best: str, figures: list[str], note: str) -> str:
+    """Table III's shape (every method, mean ± std), then `note`, then Table II (each object, the best
+    method)."""
     def pm(name: str, key: str) -> str:
         return f"{metrics[f'align/{name}/{key}_mean']:.3f} ± {metrics[f'align/{name}/{key}_std']:.3f}"
 
@@ -229,7 +230,7 @@ def report(cfg: DictConfig, data: str, params: ObjectParams, sources: set[str], 
             f"from scan t's sensor frame into scan t+{cfg.gap}'s, mean ± std over the objects where one was "
             f"found. Objects: {source}, {params.min_points}-{params.max_points} points in both scans; "
             f"keypoints: uniform sampling, leaf {cfg.keypoint_radius} m; handcrafted radius {cfg.radius} m; "
-            f"match t: seconds per object.\n\n"
+            f"match t: seconds per object.\n{note}\n"
             f"## Each object, {best} (lowest mean raw t_e)\n\n"
             f"| # | sequence | frames | id | class | points | keypoints | raw t_e (m) | raw r_e (rad) | "
             f"RANSAC t_e (m) | RANSAC r_e (rad) |\n|---|---|---|---|---|---|---|---|---|---|---|\n{objects}\n\n"

@@ -85,11 +85,11 @@ def main(cfg: DictConfig) -> None:
         writer.writerow(["method", "feature_size", "fpr95_percent", "auc", "ms_per_keypoint", "checkpoint"])
         writer.writerows(rows)
     table = "\n".join(f"| {n} | {size} | {fpr:.2f} | {auc:.4f} | {ms:.3f} |" for n, size, fpr, auc, ms, _ in rows)
+    note = checkpoint_note(sources)
     report = (f"# FPR95 on {len(pairs):,} fixed test pairs of {dm.name} (half matching)\n\n"
               f"| method | feature size | FPR95 (%) | AUC | ms per keypoint |\n|---|---|---|---|---|\n{table}\n\n"
               f"handcrafted radius {cfg.radius} m, same keypoints as the patches; time per keypoint includes "
-              "patch extraction or normals and neighbour search.\n" + checkpoint_note(sources)
-              + "\n![ROC](roc.png)\n")
+              f"patch extraction or normals and neighbour search.\n{note}\n![ROC](roc.png)\n")
     write_outputs(run_dir, metrics, report)
 
 

@@ -51,5 +51,7 @@ def descriptors(ckpts: list[str], handcrafted: list[str], radius: float) -> tupl
 
 
 def checkpoint_note(files: dict[str, Path]) -> str:
-    """A report's line naming each learned method's checkpoint ('' where there is none)."""
-    return "Checkpoints: " + "; ".join(f"{name} `{path}`" for name, path in files.items()) + ".\n" if files else ""
+    """A report's paragraph naming each learned method's checkpoint ('' where there is none)."""
+    if not files:
+        return ""
+    return "\nCheckpoints: " + "; ".join(f"{name} `{path}`" for name, path in files.items()) + ".\n"

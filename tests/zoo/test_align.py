@@ -171,6 +171,6 @@ def test_a_tiny_run_writes_metrics_report_results_and_figures(tmp_path):
     assert all(150 <= int(r["points_a"]) <= 4000 for r in rows)
     report = (out / "report.md").read_text()
     assert "inlier threshold 0.3 m" in report and "| FPFH |" in report and "hdl32e" in report
-    assert f"Checkpoints: DenseNet+MetricHead `{ckpt}`." in report
+    assert f"\nCheckpoints: DenseNet+MetricHead `{ckpt}`.\n\n## Each object" in report
     assert [p.name for p in sorted(out.glob("object_*.png"))] == ["object_00.png", "object_01.png"]
     assert all(p.stat().st_size > 20_000 for p in out.glob("object_*.png"))

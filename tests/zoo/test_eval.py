@@ -52,7 +52,7 @@ def test_eval_on_a_tiny_generated_set_writes_all_its_files(handcrafted, trained,
     assert [r["feature_size"] for r in rows] == ["256", *(sizes[h] for h in handcrafted)]
     report = (out / "report.md").read_text()
     assert (out / "roc.png").stat().st_size > 10_000 and "| FPFH | 33 |" in report
-    assert f"Checkpoints: DenseNet+MetricHead `{rows[0]['checkpoint']}`." in report
+    assert f"\nCheckpoints: DenseNet+MetricHead `{run / 'checkpoints' / 'best.ckpt'}`.\n" in report
 
 
 def test_missing_or_foreign_checkpoint(tmp_path):
