@@ -13,7 +13,7 @@ from typing import TypeVar
 from hydra.errors import InstantiationException
 from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf, open_dict
-from omegaconf.errors import ConfigKeyError, OmegaConfBaseException
+from omegaconf.errors import ConfigKeyError, MissingMandatoryValue, OmegaConfBaseException
 
 from datamodules.datamodule import PatchPairDataModule
 from datamodules.errors import DataError
@@ -21,16 +21,18 @@ from zoo.precision import cpu_precision
 
 
 def clean_errors(task: Callable) -> Callable:
-    """Wrap a Hydra task function: a `DataError` (also one raised while Hydra instantiates a config)
-    prints `error: <message>` and exits with status 2."""
+    """Wrap a Hydra task function: a `DataError` or a mandatory config value not given (`???`), also
+    one raised while Hydra instantiates a config, prints `error: <message>` and exits with status 2."""
 
     @functools.wraps(task)
     def wrapper(*args, **kwargs):
         try:
             return task(*args, **kwargs)
-        except (DataError, InstantiationException) as err:
-            cause = err if isinstance(err, DataError) else err.__cause__
-            if not isinstance(cause, DataError):
+        except (DataError, InstantiationException, MissingMandatoryValue) as err:
+            cause = err.__cause__ if isinstance(err, InstantiationException) else err
+            if isinstance(cause, MissingMandatoryValue):
+                cause = f"{cause.full_key}: no value given; set it ({cause.full_key}=...)"
+            elif not isinstance(cause, DataError):
                 raise
             print(f"error: {cause}", file=sys.stderr)
             sys.exit(2)

@@ -5,7 +5,7 @@ import pytest
 from omegaconf import OmegaConf
 
 from datamodules.errors import DataError
-from zoo.app import config_params, write_outputs
+from zoo.app import clean_errors, config_params, write_outputs
 from zoo.alignment import RansacParams
 from zoo.objects import ObjectParams
 from zoo.registration import RegistrationParams
@@ -37,3 +37,11 @@ def test_config_values_are_converted_to_their_field_types_or_name_their_key():
         config_params(RansacParams, bad.none, "ransac")
     with pytest.raises(DataError, match=r"registration\.top_k=0: must be >= 1"):  # the dataclass's own checks run
         config_params(RegistrationParams, OmegaConf.create({"top_k": 0}), "registration")
+
+
+def test_a_mandatory_value_not_given_names_its_key(capsys):
+    cfg = OmegaConf.create({"data": {"root": "???"}})
+    with pytest.raises(SystemExit) as exit_:
+        clean_errors(lambda: cfg.data.root)()
+    assert exit_.value.code == 2
+    assert capsys.readouterr().err == "error: data.root: no value given; set it (data.root=...)\n"

@@ -102,6 +102,8 @@ def test_training_items_carry_places_and_mining_raises_the_loss(cache, tmp_path)
     assert mined > module.training_step((a, b, y, place_a, place_b), 0)
     with pytest.raises(DataError, match="mining: weight=-1"):
         build_module(compose_train(cache, tmp_path, "mining.weight=-1"), 2, ["depth", "intensity"])
+    with pytest.raises(DataError, match=r"^mining\.weight: Value 'abc' of type 'str' could not be converted to Float"):
+        build_module(compose_train(cache, tmp_path, "mining.weight=abc"), 2, ["depth", "intensity"])
 
 
 def test_checkpoint_reloads_to_identical_scores_and_refuses_other_models(cache, tmp_path):
