@@ -28,8 +28,15 @@ class MixDataModule(L.LightningDataModule):
     """Parts by name, each a `PatchPairDataModule`; see the module docstring."""
 
     def __init__(self, parts: Mapping[str, PatchPairDataModule], weights: Mapping[str, float] | None = None,
-                 batch_size: int = 32, eval_batch_size: int = 256, num_workers: int = 2, name: str = "mix"):
+                 batch_size: int = 32, eval_batch_size: int = 256, num_workers: int = 2, name: str = "mix",
+                 **single_source):
+        """`single_source`: keys of one source's data config given to the mix (as the experiment presets
+        do), refused: they belong to a part."""
         super().__init__()
+        if single_source:
+            keys = ", ".join(f"data.{k}" for k in sorted(single_source))
+            raise DataError(f"data={name} takes no {keys}: settings of one source (the experiment presets set "
+                            "them); give them per part (data.parts.<part>.<key>=...) or train on one source")
         if not parts:
             raise DataError("data.parts is empty: give at least one part (see conf/data/mix.yaml)")
         self.parts, self.name = dict(parts), name

@@ -6,6 +6,7 @@ import pytest
 import torch
 from hydra import compose, initialize_config_dir
 from hydra.core.hydra_config import HydraConfig
+from hydra.errors import InstantiationException
 from hydra.utils import instantiate
 
 from datamodules.datamodule import PatchPairDataModule
@@ -97,6 +98,15 @@ def test_data_mix_composes_whole_data_configs_as_parts(tmp_path):
     assert real.source.keywords["poses"] == "/scans/poses.txt"
     assert dm.parts["kitti"].source.keywords["root"] == "/kitti"
     assert len({p.cache_dir for p in dm.parts.values()}) == 3
+
+
+
+def test_a_preset_of_one_source_is_refused_with_the_keys_it_sets(tmp_path):
+    cfg = _compose(tmp_path, tmp_path, "data.parts.real.root=/scans/drive", "experiment=paper")
+    with pytest.raises(InstantiationException) as err:
+        instantiate(cfg.data)
+    assert isinstance(err.value.__cause__, DataError)
+    assert str(err.value.__cause__).startswith("data=mix takes no data.augment: settings of one source")
 
 
 SIM_PART = ["data.parts.sim.source.frames=5", "data.parts.sim.keypoints.radius=1.5",
