@@ -1,7 +1,7 @@
 # @package _global_
 # For a single-source data config (data=synthetic|folder|kitti), not data=mix.
 # The ablation of the paper's Table I: depth only, intensity only, both (one extraction serves all three).
-# python -m zoo.train -m experiment=ablation
+# python -m zoo.train -m experiment=ablation   (needs -m: without it the sweep is ignored and one default run trains)
 hydra:
   sweeper:
     params:

@@ -4,7 +4,7 @@ devices: 1
 num_nodes: 1
 precision: ${cpu_precision:}   # bf16-mixed on CPUs with bfloat16 units, else 32-true
 max_epochs: 1
-max_steps: 3000   # the quick default: ~9 minutes on a 2-core CPU (3000 steps of 32 items = 64 pairs each)
+max_steps: 3000   # the quick default: ~13 min on a 2-core Xeon, ~29 on an AMD EPYC (3000 steps of 32 items = 64 pairs each)
 limit_train_batches: 1.0
 limit_val_batches: 20
 limit_test_batches: 1.0
