@@ -31,7 +31,7 @@ def clean_errors(task: Callable) -> Callable:
         except (DataError, InstantiationException, MissingMandatoryValue) as err:
             cause = err.__cause__ if isinstance(err, InstantiationException) else err
             if isinstance(cause, MissingMandatoryValue):
-                cause = f"{cause.full_key}: no value given; set it ({cause.full_key}=...)"
+                cause = DataError(f"{cause.full_key}: no value given; set it ({cause.full_key}=...)")
             elif not isinstance(cause, DataError):
                 raise
             print(f"error: {cause}", file=sys.stderr)
@@ -48,8 +48,9 @@ def config_params(cls: type[T], node: DictConfig, key: str) -> T:
     field's type (an OmegaConf structured config; lists of tuple fields become tuples), then `cls`'s own
     checks. A value that does not convert or resolve, an unknown key or a node that is not a mapping
     stops with a `DataError` naming the key."""
+    names = ", ".join(f.name for f in fields(cls))
     if not isinstance(node, DictConfig):
-        raise DataError(f"{key}: expected a mapping of {', '.join(f.name for f in fields(cls))}")
+        raise DataError(f"{key}: expected a mapping of {names}")
     schema = OmegaConf.structured(cls)
     try:
         values = OmegaConf.to_container(node, resolve=True)
@@ -58,7 +59,7 @@ def config_params(cls: type[T], node: DictConfig, key: str) -> T:
     try:
         values = OmegaConf.to_container(OmegaConf.merge(schema, values))
     except ConfigKeyError as err:
-        raise DataError(f"{key}.{err.key}: unknown key; choose from {', '.join(f.name for f in fields(cls))}") from None
+        raise DataError(f"{key}.{err.key}: unknown key; choose from {names}") from None
     except OmegaConfBaseException as err:
         raise DataError(f"{key}.{err.full_key}: {str(err.msg).splitlines()[0]}" if err.full_key
                         else f"{key}: {str(err.msg).splitlines()[0]}") from None

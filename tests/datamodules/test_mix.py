@@ -100,7 +100,6 @@ def test_data_mix_composes_whole_data_configs_as_parts(tmp_path):
     assert len({p.cache_dir for p in dm.parts.values()}) == 3
 
 
-
 def test_a_preset_of_one_source_is_refused_with_the_keys_it_sets(tmp_path):
     cfg = _compose(tmp_path, tmp_path, "data.parts.real.root=/scans/drive", "experiment=paper")
     with pytest.raises(InstantiationException) as err:
