@@ -33,6 +33,7 @@ from datamodules.keypoints import KeypointParams
 from datamodules.pairs import PairParams, evaluation_pairs, negative_pairs, positive_pairs
 from datamodules.patches import CHANNELS, PatchParams
 from datamodules.parallel import PartJob, build_sequence, run_jobs
+from datamodules.params import config_params
 from datamodules.scans.sequence import ScanSequence
 from datamodules.storage import check_storage
 from datamodules.tracks import TrackParams
@@ -59,11 +60,11 @@ class PatchPairDataModule(L.LightningDataModule):
         super().__init__()
         self.source, self.sequence_arg, self.name, self.info = source, sequence_arg, name, info
         self.sequences = {split: list(sequences.get(split) or []) for split in SPLITS}
-        self.keypoints = KeypointParams(**(keypoints or {}))
-        self.tracks = TrackParams(**(tracks or {}))
-        self.patch = PatchParams(**(patch or {}))
-        self.pairs = PairParams(**(pairs or {}))
-        self.augment = AugmentParams(**(augment or {}))
+        self.keypoints = config_params(KeypointParams, keypoints or {}, "data.keypoints")
+        self.tracks = config_params(TrackParams, tracks or {}, "data.tracks")
+        self.patch = config_params(PatchParams, patch or {}, "data.patch")
+        self.pairs = config_params(PairParams, pairs or {}, "data.pairs")
+        self.augment = config_params(AugmentParams, augment or {}, "data.augment")
         self.channels = tuple(channels)
         if not self.channels or any(c not in CHANNELS for c in self.channels):
             raise DataError(f"data.channels={list(self.channels)}: choose one or both of {list(CHANNELS)}")

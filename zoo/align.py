@@ -28,11 +28,12 @@ from tqdm import tqdm
 from datamodules.configs import CONFIG_DIR
 from datamodules.errors import DataError
 from datamodules.keypoints import uniform_sample
+from datamodules.params import config_params
 from datamodules.scans.scan import Scan
 from datamodules.scans.sequence import ScanSequence
 from zoo.alignment import RansacParams, kabsch, motion_errors, ransac, transform
 from zoo.api import Descriptor, Features
-from zoo.app import clean_errors, config_params, evaluation_data, write_outputs
+from zoo.app import clean_errors, evaluation_data, write_outputs
 from zoo.methods import checkpoint_note, descriptors
 from zoo.objects import ObjectParams, SceneObject, object_source, static_objects
 from zoo.plots import alignment_figure

@@ -6,14 +6,12 @@ import json
 import math
 import sys
 from collections.abc import Callable
-from dataclasses import fields
 from pathlib import Path
-from typing import TypeVar
 
 from hydra.errors import InstantiationException
 from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf, open_dict
-from omegaconf.errors import ConfigKeyError, MissingMandatoryValue, OmegaConfBaseException
+from omegaconf.errors import MissingMandatoryValue
 
 from datamodules.datamodule import PatchPairDataModule
 from datamodules.errors import DataError
@@ -38,33 +36,6 @@ def clean_errors(task: Callable) -> Callable:
             sys.exit(2)
 
     return wrapper
-
-
-T = TypeVar("T")
-
-
-def config_params(cls: type[T], node: DictConfig, key: str) -> T:
-    """The dataclass `cls` of config node `key`: interpolations resolved, each value converted to its
-    field's type (an OmegaConf structured config; lists of tuple fields become tuples), then `cls`'s own
-    checks. A value that does not convert or resolve, an unknown key or a node that is not a mapping
-    stops with a `DataError` naming the key."""
-    names = ", ".join(f.name for f in fields(cls))
-    if not isinstance(node, DictConfig):
-        raise DataError(f"{key}: expected a mapping of {names}")
-    schema = OmegaConf.structured(cls)
-    try:
-        values = OmegaConf.to_container(node, resolve=True)
-    except OmegaConfBaseException as err:
-        raise DataError(f"{err.full_key or key}: {str(err.msg).splitlines()[0]}") from None
-    try:
-        values = OmegaConf.to_container(OmegaConf.merge(schema, values))
-    except ConfigKeyError as err:
-        raise DataError(f"{key}.{err.key}: unknown key; choose from {names}") from None
-    except OmegaConfBaseException as err:
-        raise DataError(f"{key}.{err.full_key}: {str(err.msg).splitlines()[0]}" if err.full_key
-                        else f"{key}: {str(err.msg).splitlines()[0]}") from None
-    tuples = {f.name for f in fields(cls) if str(f.type).startswith("tuple")}
-    return cls(**{k: tuple(v) if k in tuples else v for k, v in values.items()})
 
 
 def check_choices(values, choices, key: str) -> None:

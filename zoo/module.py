@@ -17,14 +17,13 @@ import numpy as np
 import torch
 from hydra.utils import instantiate
 from lightning.pytorch.loggers import TensorBoardLogger
-from omegaconf import OmegaConf
 from torch import nn
 from torchmetrics import MinMetric
 from torchmetrics.classification import BinaryAUROC, BinaryROC
 
 from datamodules.errors import DataError
+from datamodules.params import config_params
 from datamodules.patches import CHANNELS
-from zoo.app import config_params
 from zoo.metrics import FPR95
 from zoo.mining import MiningParams, hard_negative_loss
 from zoo.plots import patch_pairs_figure, roc_figure
@@ -82,7 +81,7 @@ class DescriptorModule(L.LightningModule):
         check_optim_target(optimizer, "optimizer")
         check_optim_target(scheduler, "scheduler")
         self.save_hyperparameters()
-        self.mining = config_params(MiningParams, OmegaConf.create(mining or {}), "mining")
+        self.mining = config_params(MiningParams, mining or {}, "mining")
         self.backbone = build(BACKBONES, backbone, "backbone", in_channels=in_channels)
         trunk_size, descriptor_size = self.backbone.shapes()
         self.head = build(HEADS, head, "head", descriptor_size=descriptor_size, trunk_size=trunk_size)

@@ -20,8 +20,9 @@ from tqdm import tqdm
 from datamodules.configs import CONFIG_DIR
 from datamodules.errors import DataError
 from datamodules.keypoints import KeypointParams, sample_keypoints
+from datamodules.params import config_params
 from zoo.alignment import RansacParams
-from zoo.app import clean_errors, config_params, evaluation_data, write_outputs
+from zoo.app import clean_errors, evaluation_data, write_outputs
 from zoo.methods import checkpoint_note, descriptors
 from zoo.registration import PairResult, RegistrationParams, distant_pairs, register_pair
 

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 import torch
 from hydra import compose, initialize_config_dir
+from hydra.errors import InstantiationException
 from hydra.utils import instantiate
 
 from datamodules import datamodule
@@ -121,6 +122,14 @@ def test_interrupted_extraction_restarts_cleanly(tmp_path):
 def test_bad_config_values():
     with pytest.raises(DataError, match=r"data.patch.cube_size=0"):
         tiny(None, patch={"cube_size": 0})
+    with pytest.raises(DataError, match=r"^data\.patch\.cube_size: Value 'abc' of type 'str' could not be converted"):
+        tiny(None, patch={"cube_size": "abc"})
+    with pytest.raises(DataError, match=r"^data\.tracks\.gate: unknown key; choose from frames, radius, stride"):
+        tiny(None, tracks={"gate": 0.1})
+    with pytest.raises(DataError, match=r"^data\.pairs\.test_pairs: Value '1.5' of type 'float' could not be"):
+        tiny(None, pairs={"test_pairs": 1.5})
+    typed = tiny(None, patch={"cube_size": "2"}, augment={"dropout": "0.1"})  # command-line strings convert
+    assert typed.patch.cube_size == 2.0 and type(typed.patch.cube_size) is float and typed.augment.dropout == 0.1
     with pytest.raises(DataError, match="data.channels"):
         tiny(None, channels=["colour"])
     with pytest.raises(DataError, match=r"data.extract_workers=0: must be >= 1 \(or null for the number of cores\)"):
@@ -145,6 +154,11 @@ def test_hydra_config_instantiates_the_datamodule(tmp_path):
         HydraConfig.instance().set_config(cfg)
         dm = instantiate(cfg.data)
     assert isinstance(dm, PatchPairDataModule) and dm.channels == ("intensity",)
+    with initialize_config_dir(str(REPO / "conf"), version_base="1.3"):
+        bad = compose("prepare", overrides=[f"paths.cache_dir={tmp_path}", "data.patch.cube_size=abc"])
+    with pytest.raises(InstantiationException) as err:  # clean_errors prints its DataError cause alone
+        instantiate(bad.data)
+    assert str(err.value.__cause__).startswith("data.patch.cube_size: Value 'abc' of type 'str' could not be")
     dm.setup()
     a, b, y, *_ = next(iter(dm.train_dataloader()))
     assert a.shape == (32, 2, 1, 64, 64)
