@@ -20,7 +20,8 @@ def config_params(cls: type[T], node: Mapping, key: str) -> T:
     checks. `node` may also be a plain dict (a config converted by Hydra's instantiate).
     A value that does not convert or resolve, an unknown key or a node that is not a mapping stops with
     a `DataError` naming the key."""
-    names = ", ".join(f.name for f in fields(cls))
+    own = fields(cls)
+    names = ", ".join(f.name for f in own)
     schema = OmegaConf.structured(cls)
     if isinstance(node, DictConfig):
         try:
@@ -38,5 +39,5 @@ def config_params(cls: type[T], node: Mapping, key: str) -> T:
     except OmegaConfBaseException as err:
         raise DataError(f"{key}.{err.full_key}: {str(err.msg).splitlines()[0]}" if err.full_key
                         else f"{key}: {str(err.msg).splitlines()[0]}") from None
-    tuples = {f.name for f in fields(cls) if str(f.type).startswith("tuple")}
+    tuples = {f.name for f in own if str(f.type).startswith("tuple")}
     return cls(**{k: tuple(v) if k in tuples else v for k, v in values.items()})

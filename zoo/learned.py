@@ -59,9 +59,10 @@ class LearnedDescriptor(Descriptor):
         self.data = data
         self.patch = PatchParams(**data["patch"])
         self.sampling_patch = self.patch
-        unknown = set(keypoints or {}) - {f.name for f in fields(KeypointParams)}
+        names = [f.name for f in fields(KeypointParams)]
+        unknown = set(keypoints or {}) - set(names)
         if unknown:
-            raise DataError(f"keypoints: unknown {sorted(unknown)}; choose from radius, min_points")
+            raise DataError(f"keypoints: unknown {sorted(unknown)}; choose from {', '.join(names)}")
         self.keypoint_params = KeypointParams(**{**data["keypoints"], **(keypoints or {})})
         self.channels = tuple(data["channels"])
         self.name, self.size, self.identity = module.name, module.descriptor_size, identity
