@@ -1,5 +1,6 @@
 # python -m zoo.eval ckpts=[PATH,...] handcrafted=[fpfh,shot,3dsc] data=...
-# ckpts: checkpoint files or run / multirun directories (their checkpoints/best.ckpt are collected).
+# ckpts: checkpoint files or run / multirun directories (their checkpoints/best.ckpt are collected); an entry
+# that is a list, ckpts=[[RUN_A,RUN_B]], is one ensemble of them (zoo/ensemble.py: scores summed).
 defaults:
   - _self_
   - sensor: hdl64e

@@ -1,7 +1,7 @@
 """The public descriptor interface, shared by learned and handcrafted descriptors:
 
     from zoo import Descriptor
-    d = Descriptor.load("outputs/train/<run>")       # or Descriptor.handcrafted("fpfh", radius=1.6)
+    d = Descriptor.load("outputs/train/<run>")       # [run, run]: an ensemble; or Descriptor.handcrafted("fpfh")
     fa, fb = d.describe(scan_a), d.describe(scan_b)   # Scan | open3d.t PointCloud | (points, intensity)
     m = d.match(fa, fb)                               # m.a, m.b: indices into fa, fb; m.scores
     d.score(fa.descriptors[m.a], fb.descriptors[m.b])  # scores of aligned rows (= m.scores), higher = more alike
@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import warnings
 from abc import ABC, abstractmethod
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -102,15 +103,21 @@ class Descriptor(ABC):
     match_block: int = 1024          # rows of each side per block of all-pairs scores in `match`
 
     @staticmethod
-    def load(path: str | Path, device: str | None = None, keypoints: dict | None = None, precision: str | None = None,
-             compile: bool = False) -> Descriptor:
-        """A trained descriptor from a `.ckpt`, a run directory or a multirun directory with one run;
+    def load(path: str | Path | Sequence[str | Path], device: str | None = None, keypoints: dict | None = None,
+             precision: str | None = None, compile: bool = False) -> Descriptor:
+        """A trained descriptor from a `.ckpt`, a run directory or a multirun directory with one run; a
+        list of them loads an `Ensemble` (`zoo.ensemble`: descriptors side by side, scores summed; the
+        options below apply to every member, keypoints are sampled as the first member samples them);
         `keypoints` overrides fields of the recorded sampling that `describe(scan)` uses ({"radius": 0.5});
         `precision` 'bf16' | 'fp32' (default: bf16 where the CPU has bfloat16 units); `compile`: run the
         network through `torch.compile` (seconds once per process; faster for most backbones, see
         `zoo.bench 'suites=[inference]'`)."""
         from zoo.learned import LearnedDescriptor
 
+        if isinstance(path, Sequence) and not isinstance(path, str):
+            from zoo.ensemble import Ensemble
+
+            return Ensemble([Descriptor.load(p, device, keypoints, precision, compile) for p in path])
         return LearnedDescriptor.from_checkpoint(path, device, keypoints=keypoints, precision=precision,
                                                  compile=compile)
 

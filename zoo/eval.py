@@ -5,7 +5,7 @@ the `Descriptor` interface, and writes `metrics.json` (`fpr95/<method>`, `auc/<m
 `ms_per_keypoint/<method>`), `report.md` (method, feature size, FPR95 %), `results.csv` and `roc.png`.
 A data config with one sequence split by spans (`data=folder`) is evaluated on the whole sequence; frames
 a checkpoint was trained on are named in a warning. A checkpoint whose patch definition differs from
-the data config's is refused.
+the data config's is refused (in an ensemble, `ckpts=[[RUN,RUN]]`, its first member's).
 """
 from __future__ import annotations
 
@@ -24,6 +24,7 @@ from datamodules.configs import CONFIG_DIR
 from datamodules.datamodule import PatchPairDataModule
 from datamodules.errors import DataError
 from zoo.app import clean_errors, evaluation_data, write_outputs
+from zoo.ensemble import Ensemble
 from zoo.learned import LearnedDescriptor
 from zoo.methods import checkpoint_note, descriptors
 from zoo.metrics import fpr_at_tpr
@@ -57,11 +58,14 @@ def overlapping_frames(d: LearnedDescriptor, dm: PatchPairDataModule) -> list[st
 def main(cfg: DictConfig) -> None:
     dm = evaluation_data(cfg.data)
     compared, sources = descriptors(cfg.ckpts, cfg.handcrafted, cfg.radius)
-    for name, path in sources.items():
-        check_patch(compared[name], dm, path)
-        overlap = overlapping_frames(compared[name], dm)
-        if overlap:
-            warnings.warn(f"{path} was trained on frames this evaluation scores: {'; '.join(overlap)}", stacklevel=1)
+    for name, paths in sources.items():
+        members = compared[name].members if isinstance(compared[name], Ensemble) else [compared[name]]
+        check_patch(members[0], dm, paths[0])  # the data's patches must be the (first) member's
+        for d, path in zip(members, paths):
+            overlap = overlapping_frames(d, dm)
+            if overlap:
+                warnings.warn(f"{path} was trained on frames this evaluation scores: {'; '.join(overlap)}",
+                              stacklevel=1)
     dm.prepare_data()
     arrays = dm.pair_arrays("test")
     pairs, labels = np.array(arrays["pairs"]), np.array(arrays["labels"])
@@ -78,7 +82,7 @@ def main(cfg: DictConfig) -> None:
         fpr, tpr, _ = binary_roc(s, y)
         curves[name] = (fpr.numpy(), tpr.numpy())
         metrics |= {f"fpr95/{name}": fpr95, f"auc/{name}": auc, f"ms_per_keypoint/{name}": 1e3 * seconds[name]}
-        rows.append((name, d.size, 100 * fpr95, auc, 1e3 * seconds[name], str(sources.get(name, ""))))
+        rows.append((name, d.size, 100 * fpr95, auc, 1e3 * seconds[name], "; ".join(map(str, sources.get(name, [])))))
     roc_figure(curves, {n: metrics[f"fpr95/{n}"] for n in curves}).savefig(run_dir / "roc.png", dpi=110)
     with open(run_dir / "results.csv", "w", newline="") as f:
         writer = csv.writer(f)

@@ -1,14 +1,18 @@
 """The descriptors an entry point compares: every checkpoint (`ckpts`: files, run or multirun
-directories) and every handcrafted method (`handcrafted`, within `radius`), by display name."""
+directories; an entry that is itself a list is one `Ensemble` of the checkpoints it holds) and every
+handcrafted method (`handcrafted`, within `radius`), by display name."""
 from __future__ import annotations
 
 from pathlib import Path
 
+from omegaconf import ListConfig
+
 from datamodules.errors import DataError
-from datamodules.patches import CHANNELS
+from datamodules.patches import CHANNELS, PatchParams
 from zoo.api import Descriptor
 from zoo.app import check_choices
 from zoo.checkpoints import resolve_checkpoint
+from zoo.ensemble import Ensemble
 from zoo.learned import LearnedDescriptor
 from zoo.registry import HANDCRAFTED
 
@@ -25,24 +29,45 @@ def checkpoint_files(entries: list[str]) -> list[Path]:
     return files
 
 
-def method_name(d: LearnedDescriptor) -> str:
-    """'DenseNet+MetricHead', with the channels where not both and the patch frame where not `view`."""
+def method_name(d: Descriptor) -> str:
+    """'DenseNet+MetricHead', with the channels where not both, the patch frame where not `view` and the
+    cube where not the default; 'Ensemble[...]' of its members' names; a handcrafted one's name."""
+    if isinstance(d, Ensemble):
+        return "Ensemble[" + ", ".join(method_name(m) for m in d.members) + "]"
+    if d.patch is None:  # handcrafted
+        return d.name
     notes = [] if len(d.channels) == len(CHANNELS) else [f"{'+'.join(d.channels)} only"]
     notes += [] if d.patch.frame == "view" else [f"{d.patch.frame} frame"]
+    notes += [] if d.patch.cube_size == PatchParams.cube_size else [f"{d.patch.cube_size:g} m cube"]
     return d.name + (f" ({', '.join(notes)})" if notes else "")
 
 
-def descriptors(ckpts: list[str], handcrafted: list[str], radius: float) -> tuple[dict[str, Descriptor], dict[str, Path]]:
-    """Display name -> descriptor (checkpoints first), and the checkpoint file of each learned one."""
+def _add_learned(out: dict[str, Descriptor], files: dict[str, list[Path]], paths: list[Path], ensemble: bool) -> None:
+    """Adds the checkpoint at `paths`, or the `ensemble` of the checkpoints there, to `out` and `files`
+    under its display name."""
+    if ensemble and len(paths) < 2:
+        raise DataError(f"ckpts: the list entry {[str(p) for p in paths]} holds {len(paths)} checkpoint; "
+                        "an ensemble needs two or more")
+    members = [LearnedDescriptor.from_checkpoint(path) for path in paths]
+    d = Ensemble(members) if ensemble else members[0]
+    name = method_name(d)
+    if name in out:  # the same model type twice: tell the rows apart by run directory
+        name = f"{name} [{', '.join(str(path.parent.parent) for path in paths)}]"
+    out[name], files[name] = d, paths
+
+
+def descriptors(ckpts: list[str | list[str]], handcrafted: list[str],
+                radius: float) -> tuple[dict[str, Descriptor], dict[str, list[Path]]]:
+    """Display name -> descriptor (checkpoints first), and the checkpoint files of each learned one."""
     check_choices(handcrafted, HANDCRAFTED.names(), "handcrafted")
     out: dict[str, Descriptor] = {}
-    files: dict[str, Path] = {}
-    for path in checkpoint_files(ckpts):
-        d = LearnedDescriptor.from_checkpoint(path)
-        name = method_name(d)
-        if name in out:  # the same model type twice: tell the rows apart by run directory
-            name = f"{name} [{path.parent.parent}]"
-        out[name], files[name] = d, path
+    files: dict[str, list[Path]] = {}
+    for entry in ckpts:
+        if isinstance(entry, (list, tuple, ListConfig)):
+            _add_learned(out, files, checkpoint_files([str(e) for e in entry]), ensemble=True)
+        else:
+            for path in checkpoint_files([str(entry)]):
+                _add_learned(out, files, [path], ensemble=False)
     for method in handcrafted:
         out[method.upper()] = Descriptor.handcrafted(method, radius=radius)
     if not out:
@@ -50,8 +75,9 @@ def descriptors(ckpts: list[str], handcrafted: list[str], radius: float) -> tupl
     return out, files
 
 
-def checkpoint_note(files: dict[str, Path]) -> str:
-    """A report's paragraph naming each learned method's checkpoint ('' where there is none)."""
+def checkpoint_note(files: dict[str, list[Path]]) -> str:
+    """A report's paragraph naming each learned method's checkpoints ('' where there is none)."""
     if not files:
         return ""
-    return "\nCheckpoints: " + "; ".join(f"{name} `{path}`" for name, path in files.items()) + ".\n"
+    return "\nCheckpoints: " + "; ".join(f"{name} " + ", ".join(f"`{p}`" for p in paths)
+                                          for name, paths in files.items()) + ".\n"

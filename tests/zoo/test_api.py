@@ -210,3 +210,14 @@ def test_match_scores_are_the_scores_of_the_matched_rows(run, scans):
     with pytest.raises(DataError, match=r"keypoints: unknown \['radiu'\]"):
         Descriptor.load(run, keypoints={"radiu": 0.5})
     assert len(Descriptor.load(run, keypoints={"radius": 0.75}).describe(scans[0])) > len(fa)
+
+
+def test_a_list_of_checkpoints_loads_an_ensemble(run, scans):
+    d = Descriptor.load(run)
+    e = Descriptor.load([run, run / "checkpoints" / "best.ckpt"])
+    assert e.size == 2 * d.size and e.identity == f"ensemble[{d.identity}, {d.identity}]"
+    fa, fb = e.describe(scans[0]), d.describe(scans[0])
+    np.testing.assert_array_equal(fa.keypoints, fb.keypoints)
+    rows = np.roll(np.arange(len(fa)), 3)
+    np.testing.assert_allclose(e.score(fa.descriptors, fa.descriptors[rows]),
+                               2 * d.score(fb.descriptors, fb.descriptors[rows]), rtol=1e-5, atol=1e-4)

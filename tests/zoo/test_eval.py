@@ -28,11 +28,32 @@ def trained(tmp_path_factory):
     return cache, root / "train"
 
 
-def test_method_names_tell_channels_and_patch_frame_apart():
+def test_method_names_tell_channels_patch_frame_and_cube_apart():
     both, view = ("depth", "intensity"), PatchParams()
     assert method_name(SimpleNamespace(name="DenseNet+MetricHead", channels=both, patch=view)) == "DenseNet+MetricHead"
     assert method_name(SimpleNamespace(name="ResNet8+Hinge", channels=("depth",), patch=PatchParams(frame="sensor"))
                        ) == "ResNet8+Hinge (depth only, sensor frame)"
+    assert method_name(SimpleNamespace(name="DenseNet+MetricHead", channels=both, patch=PatchParams(cube_size=2.4))
+                       ) == "DenseNet+MetricHead (2.4 m cube)"
+
+
+def test_a_nested_list_of_checkpoints_is_evaluated_as_one_ensemble(trained, tmp_path):
+    cache, run = trained
+    out = tmp_path / "eval"
+    res = _run("zoo.eval", *TINY_DATA, cache, f"ckpts=[{run},[{run},{run}]]", "handcrafted=[]", "max_pairs=200",
+               f"hydra.run.dir={out}")
+    assert res.returncode == 0, res.stderr[-2000:]
+    metrics = json.loads((out / "metrics.json").read_text())
+    single, ensemble = "DenseNet+MetricHead", "Ensemble[DenseNet+MetricHead, DenseNet+MetricHead]"
+    # twice the same model: every score doubled, the same ranking
+    assert metrics[f"fpr95/{ensemble}"] == metrics[f"fpr95/{single}"]
+    assert metrics[f"auc/{ensemble}"] == pytest.approx(metrics[f"auc/{single}"], abs=1e-6)
+    assert [r["feature_size"] for r in csv.DictReader(open(out / "results.csv"))] == ["256", "512"]
+    ckpt = run / "checkpoints" / "best.ckpt"
+    assert f"{ensemble} `{ckpt}`, `{ckpt}`." in (out / "report.md").read_text()
+    res = _run("zoo.eval", *TINY_DATA, cache, f"ckpts=[[{run}]]", "handcrafted=[]", f"hydra.run.dir={tmp_path / 'b'}")
+    assert res.returncode == 2 and "Traceback" not in res.stderr
+    assert "holds 1 checkpoint; an ensemble needs two or more" in res.stderr
 
 
 # SHOT and 3DSC go the same way as FPFH and have their own tests (test_handcrafted.py); all three: slow.
