@@ -77,9 +77,13 @@ def test_learned_and_handcrafted_members_mix(members, scans):
     fpfh = Descriptor.handcrafted("fpfh")
     ensemble = Ensemble([members[0], fpfh])
     assert method_name(ensemble) == "Ensemble[ResNet8+MetricHead, FPFH]"
-    keys = scans[0].points[::5000].astype(np.float64)
-    f = ensemble.describe(scans[0], keys)
-    a, b = members[0].describe(scans[0], keys).descriptors, fpfh.describe(scans[0], keys).descriptors
+    points = scans[0].points
+    near = (np.abs(points[:, :2] - [8.0, 0.0]) < 3.0).all(1)  # a 6 m square ahead: FPFH's normals cost by the point
+    scan = (points[near], scans[0].intensity[near])
+    keys = scan[0][::300].astype(np.float64)
+    assert len(keys) > 10
+    f = ensemble.describe(scan, keys)
+    a, b = members[0].describe(scan, keys).descriptors, fpfh.describe(scan, keys).descriptors
     assert f.descriptors.shape == (len(keys), 256 + 33)
     rows = np.roll(np.arange(len(keys)), 1)
     np.testing.assert_allclose(ensemble.score(f.descriptors, f.descriptors[rows]),
