@@ -37,9 +37,10 @@ def scans():
     return seq[0], seq[1]
 
 
-def untrained(backbone: str, head: str) -> LearnedDescriptor:
+def untrained(backbone: str, head: str, **patch) -> LearnedDescriptor:
+    """Seed-0 weights, fp32; `patch` overrides fields of DATA's patch definition."""
     torch.manual_seed(0)
-    module = DescriptorModule({"name": backbone}, {"name": head}, data=DATA)
+    module = DescriptorModule({"name": backbone}, {"name": head}, data={**DATA, "patch": {**DATA["patch"], **patch}})
     return LearnedDescriptor(module, f"{backbone}+{head}", precision="fp32")
 
 

@@ -5,24 +5,15 @@ import torch
 
 from datamodules.errors import DataError
 from datamodules.scans.synthetic.sequence import SyntheticSequence
-from tests.zoo.test_api import DATA
+from tests.zoo.test_api import untrained
 from zoo import Descriptor
 from zoo.ensemble import Ensemble
-from zoo.learned import LearnedDescriptor
 from zoo.methods import method_name
-from zoo.module import DescriptorModule
-
-
-def untrained(seed: int, cube_size: float) -> LearnedDescriptor:
-    torch.manual_seed(seed)
-    data = {**DATA, "patch": {**DATA["patch"], "cube_size": cube_size}}
-    return LearnedDescriptor(DescriptorModule({"name": "resnet8"}, {"name": "metric"}, data=data), f"r{seed}",
-                             precision="fp32")
 
 
 @pytest.fixture(scope="module")
 def members():
-    return untrained(0, 1.6), untrained(0, 2.4)  # the same weights: only the cubes differ
+    return untrained("resnet8", "metric"), untrained("resnet8", "metric", cube_size=2.4)  # only the cubes differ
 
 
 @pytest.fixture(scope="module")
@@ -69,7 +60,7 @@ def test_one_member_or_foreign_features_are_refused(members, scans):
         Ensemble([members[0]])
     ensemble = Ensemble(list(members))
     keys = scans[0].points[::5000].astype(np.float64)
-    with pytest.raises(DataError, match="features from 'r0'"):  # a member's features are not the ensemble's
+    with pytest.raises(DataError, match=r"features from 'resnet8\+metric'"):  # a member's, not the ensemble's
         ensemble.match(members[0].describe(scans[0], keys), ensemble.describe(scans[0], keys))
 
 
