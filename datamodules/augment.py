@@ -7,6 +7,10 @@ scans have and the simulator lacks. Each of a training item's four patches gets 
 - `jitter`: the keypoint moved by up to this distance (m) along each patch axis: the image shifted by
   whole voxels along right and up (uncovered voxels empty), the depth values offset along depth.
 
+A patch of several scales (`data.patch.scales`) is one keypoint seen at several cube edges, so its scales
+share the keypoint's move (the shift in metres, rounded to each scale's voxels, and the depth offset) and
+the intensity gain; dropout and range noise are drawn per scale.
+
 The defaults are the training recipe (`conf/data/_base.yaml`; on the shared real drive they lowered the
 FPR95 of the default model); all zero leaves patches untouched. Values stay in [0, 1]; empty voxels stay
 `EMPTY`.
@@ -44,27 +48,36 @@ class AugmentParams:
         return any((self.dropout, self.range_noise, self.intensity_gain, self.jitter))
 
 
-def augment(patches: torch.Tensor, channels: tuple[str, ...], params: AugmentParams, cube_size: float
+def augment(patches: torch.Tensor, channels: tuple[str, ...], params: AugmentParams, cubes: tuple[float, ...]
             ) -> torch.Tensor:
-    """`patches` (N, C, R, R) decoded, with `channels`, augmented per patch (a new tensor)."""
+    """`patches` (N, len(channels) x len(cubes), R, R) decoded, with `channels` at each of the scales of
+    cube edge `cubes` (m), augmented per patch (a new tensor). The shared draws are made at the first scale."""
     n, _, r, _ = patches.shape
     out = patches.clone()
-    occupied = out[:, :1] != EMPTY  # every channel of a voxel is empty or none is
-    if params.jitter:
-        most = int(params.jitter / cube_size * r)  # whole voxels
-        shift = torch.randint(-most, most + 1, (n, 2))
-        out, occupied = _shift(out, shift), _shift(occupied, shift, fill=False)
-    if params.dropout:
-        keep = torch.rand(n, 1, r, r) >= torch.rand(n, 1, 1, 1) * params.dropout
-        occupied = occupied & keep
-    for c, name in enumerate(channels):
-        values = out[:, c:c + 1]
-        if name == "depth" and (params.range_noise or params.jitter):
-            offset = (torch.rand(n, 1, 1, 1) * 2 - 1) * params.jitter
-            values = values + (offset + torch.randn_like(values) * params.range_noise) / cube_size
-        if name == "intensity" and params.intensity_gain:
-            values = values * (1 + (torch.rand(n, 1, 1, 1) * 2 - 1) * params.intensity_gain)
-        out[:, c:c + 1] = torch.where(occupied, values.clamp(0, 1), EMPTY)
+    for s, cube in enumerate(cubes):
+        first = s * len(channels)
+        scale = out[:, first:first + len(channels)]
+        occupied = scale[:, :1] != EMPTY  # every channel of a voxel is empty or none is
+        if params.jitter:
+            if s == 0:
+                most = int(params.jitter / cube * r)  # whole voxels
+                shift = torch.randint(-most, most + 1, (n, 2))
+            voxels = torch.round(shift * (cubes[0] / cube)).long()
+            scale, occupied = _shift(scale, voxels), _shift(occupied, voxels, fill=False)
+        if params.dropout:
+            keep = torch.rand(n, 1, r, r) >= torch.rand(n, 1, 1, 1) * params.dropout
+            occupied = occupied & keep
+        for c, name in enumerate(channels):
+            values = scale[:, c:c + 1]
+            if name == "depth" and (params.range_noise or params.jitter):
+                if s == 0:
+                    offset = (torch.rand(n, 1, 1, 1) * 2 - 1) * params.jitter
+                values = values + (offset + torch.randn_like(values) * params.range_noise) / cube
+            if name == "intensity" and params.intensity_gain:
+                if s == 0:
+                    gain = 1 + (torch.rand(n, 1, 1, 1) * 2 - 1) * params.intensity_gain
+                values = values * gain
+            out[:, first + c:first + c + 1] = torch.where(occupied, values.clamp(0, 1), EMPTY)
     return out
 
 

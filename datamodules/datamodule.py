@@ -44,6 +44,15 @@ SPLITS = ("train", "val", "test")
 _NEUTRAL = {"deskew": False, "motion_distortion": False}
 
 
+def _patch_key(patch: PatchParams) -> dict:
+    """The patch definition in the cache key; a single scale leaves `scales` out, so caches written
+    before patches had scales stay valid."""
+    key = asdict(patch)
+    if patch.scales == (1.0,):
+        del key["scales"]
+    return key
+
+
 class PatchPairDataModule(L.LightningDataModule):
     """Patch pairs from any scan source; see the module docstring."""
 
@@ -78,7 +87,7 @@ class PatchPairDataModule(L.LightningDataModule):
 
     @property
     def in_channels(self) -> int:
-        return len(self.channels)
+        return len(self.channels) * len(self.patch.scales)
 
     def build(self, split: str) -> list[ScanSequence]:
         """The scan sequences of `split`."""
@@ -93,7 +102,7 @@ class PatchPairDataModule(L.LightningDataModule):
                 "source_kwargs": kwargs,
                 "sequence_arg": self.sequence_arg, "sequences": self.sequences,
                 "keypoints": asdict(self.keypoints), "tracks": asdict(self.tracks),
-                "patch": asdict(self.patch), "pairs": asdict(self.pairs), "storage": self.storage}
+                "patch": _patch_key(self.patch), "pairs": asdict(self.pairs), "storage": self.storage}
 
     @property
     def cache_dir(self) -> Path:
@@ -262,7 +271,7 @@ class PatchPairDataModule(L.LightningDataModule):
         n = self.stats.get(split, {}).get("sequences", 0)
         dirs = [self.cache_dir / split / f"{i:03d}" for i in range(n)]
         sizes = [load_arrays(d)[1]["shapes"]["track"][0] for d in dirs]
-        return PatchStore(dirs, sizes, tuple(channels or self.channels), self.patch.resolution)
+        return PatchStore(dirs, sizes, tuple(channels or self.channels), self.patch)
 
     def pair_arrays(self, split: str) -> dict[str, np.ndarray]:
         loaded = load_arrays(self.cache_dir / split / "pairs")
@@ -280,8 +289,8 @@ class PatchPairDataModule(L.LightningDataModule):
             if self.stats.get(split, {}).get("tracks", 0) == 0:
                 continue
             store, arrays = self.store(split), self.pair_arrays(split)
-            self.datasets[split] = (TrainPairs(store, arrays["positives"], arrays["negatives"], self.augment,
-                                               self.patch.cube_size) if split == "train"
+            self.datasets[split] = (TrainPairs(store, arrays["positives"], arrays["negatives"], self.augment)
+                                    if split == "train"
                                     else FixedPairs(store, arrays["pairs"], arrays["labels"]))
 
     def _loader(self, split: str, shuffle: bool) -> DataLoader:

@@ -9,7 +9,7 @@ import torch
 from torch.utils.data import Dataset
 
 from datamodules.augment import AugmentParams, augment
-from datamodules.patches import decode
+from datamodules.patches import PatchParams, decode
 from datamodules.storage import PartPatches
 
 
@@ -21,8 +21,8 @@ class PatchStore:
     `place_base` (sequence, track) shifts the place ids, so stores of several data parts stay apart.
     """
 
-    def __init__(self, parts: list[Path], sizes: list[int], channels: tuple[str, ...], resolution: int):
-        self.parts, self.channels, self.resolution = parts, channels, resolution
+    def __init__(self, parts: list[Path], sizes: list[int], channels: tuple[str, ...], patch: PatchParams):
+        self.parts, self.channels, self.patch = parts, channels, patch
         self.offsets = np.r_[0, np.cumsum(sizes)].astype(np.int64)
         self.place_base = (0, 0)
         self._maps: list[tuple[PartPatches, np.ndarray, np.ndarray]] | None = None
@@ -35,7 +35,7 @@ class PatchStore:
     def _open(self) -> list[tuple[PartPatches, np.ndarray, np.ndarray]]:
         """Per part: its patches, world points and track ids, mapped once per process."""
         if self._pid != os.getpid():
-            self._maps = [(PartPatches(d, self.resolution), *(np.load(d / f"{name}.npy", mmap_mode="r")
+            self._maps = [(PartPatches(d, self.patch.resolution), *(np.load(d / f"{name}.npy", mmap_mode="r")
                                                                for name in ("world", "track")))
                           for d in self.parts]
             self._track_counts = np.array([int(track.max()) + 1 if len(track) else 0 for *_, track in self._maps],
@@ -54,9 +54,9 @@ class PatchStore:
         return out
 
     def codes(self, index: np.ndarray) -> np.ndarray:
-        """uint8 patches (len(index), 2, R, R) of the given global indices."""
-        r = self.resolution
-        return self._gather(index, lambda p, rows: self._open()[p][0].rows(rows), (2, r, r), np.uint8)
+        """uint8 patches (len(index), 2 x scales, R, R) of the given global indices."""
+        shape = (self.patch.code_channels, self.patch.resolution, self.patch.resolution)
+        return self._gather(index, lambda p, rows: self._open()[p][0].rows(rows), shape, np.uint8)
 
     @property
     def track_count(self) -> int:
@@ -93,10 +93,10 @@ class TrainPairs(Dataset):
     each patch augmented on its own where `augment` is active (`datamodules.augment`)."""
 
     def __init__(self, store: PatchStore, positives: np.ndarray, negatives: np.ndarray,
-                 augment: AugmentParams | None = None, cube_size: float = 1.6):
+                 augment: AugmentParams | None = None):
         self.store, self.positives, self.negatives = store, positives, negatives
         self.ratio = max(1, len(negatives) // max(1, len(positives)))
-        self.augment, self.cube_size = augment, cube_size  # None: no augmentation
+        self.augment = augment  # None: no augmentation
 
     def __len__(self) -> int:
         return len(self.negatives)
@@ -112,7 +112,7 @@ class TrainPairs(Dataset):
         index = np.stack([pos[:, 0], neg[:, 0], pos[:, 1], neg[:, 1]], 1).ravel()
         patches = self.store[index]
         if self.augment is not None and self.augment.active:
-            patches = augment(patches, self.store.channels, self.augment, self.cube_size)
+            patches = augment(patches, self.store.channels, self.augment, self.store.patch.cubes)
         patches = patches.view(len(n), 4, *patches.shape[1:])
         places = torch.from_numpy(self.store.places(index)).view(len(n), 4, 5)
         label = torch.tensor([1, 0])

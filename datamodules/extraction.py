@@ -17,7 +17,7 @@ EXTRACTION_VERSION = 2  # part of the cache key: bump when extraction output cha
 class Extraction:
     """The observations of one sequence, `tracks.frames` consecutive rows per track."""
 
-    patches: np.ndarray  # (P, 2, R, R) uint8
+    patches: np.ndarray  # (P, 2 x scales, R, R) uint8
     track: np.ndarray  # (P,) int64, local to the sequence
     frame: np.ndarray  # (P,) int32
     world: np.ndarray  # (P, 3) float32, the observation's point in the world
@@ -50,7 +50,7 @@ def extract_sequence(seq: ScanSequence, keypoints: KeypointParams, tracks: Track
         offset += k
     res = patch.resolution
     arrays = [np.concatenate([p[i] for p in parts]) if parts else empty
-              for i, empty in enumerate([np.zeros((0, 2, res, res), np.uint8), np.zeros(0, np.int64),
+              for i, empty in enumerate([np.zeros((0, patch.code_channels, res, res), np.uint8), np.zeros(0, np.int64),
                                          np.zeros(0, np.int32), np.zeros((0, 3), np.float32)])]
     stats = {"frames": len(seq), "windows": len(windows), "keypoints": n_keypoints, "tracks": n_tracks}
     if agree:

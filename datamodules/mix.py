@@ -64,7 +64,7 @@ class MixDataModule(L.LightningDataModule):
 
     @property
     def in_channels(self) -> int:
-        return len(self.channels)
+        return next(iter(self.parts.values())).in_channels
 
     def model_data(self, sensor: str) -> dict:
         """What a checkpoint keeps (as `PatchPairDataModule.model_data`), trained-on frames of every part."""

@@ -10,6 +10,10 @@ Row 0 is the top of the cube, column 0 its left (-right) side.
 
 Channels: `depth` — mean signed offset of the voxel's points from the keypoint along the depth axis,
 mapped from [-cube/2, cube/2] to [0, 1]; `intensity` — mean intensity, in [0, 1].
+Scales (`scales`): the patch may hold the same keypoint at several cube edges (multiples of `cube_size`),
+one (depth, intensity) pair of channels per scale, in the order given: `[1.0, 1.5]` gives 4 channels, the
+1.6 m cube's then the 2.4 m cube's. Flat ground seen edge-on fills only a row or two of one cube; the
+larger cube adds the context that tells such spots apart. Keypoints' `min_points` count in `cube_size`.
 Empty voxels: stored as code 0 in uint8 patches, where occupied voxels use codes 1..255 for [0, 1];
 decoded (`decode`) they read `EMPTY` = -1, outside the [0, 1] range of every occupied voxel, so a
 voxel holding a dark or zero-offset surface is never mistaken for an empty one.
@@ -52,10 +56,15 @@ class PatchParams:
     resolution: int = 64
     frame: str = "view"
     grid_factor: float = 1.0
+    scales: tuple[float, ...] = (1.0,)
 
     def __post_init__(self) -> None:
         if not self.cube_size > 0:
             raise DataError(f"data.patch.cube_size={self.cube_size}: must be > 0 (edge of the cube, m)")
+        object.__setattr__(self, "scales", tuple(float(s) for s in self.scales))  # a list from a checkpoint
+        if not self.scales or not all(s > 0 for s in self.scales):
+            raise DataError(f"data.patch.scales={list(self.scales)}: give one or more cube edges as multiples "
+                            "of cube_size, each > 0 (e.g. [1.0, 1.5])")
         if self.resolution < 2:
             raise DataError(f"data.patch.resolution={self.resolution}: must be at least 2")
         if self.frame not in FRAMES:
@@ -64,8 +73,21 @@ class PatchParams:
             raise DataError(f"data.patch.grid_factor={self.grid_factor}: must be >= 0 (0 = exact)")
 
     @property
-    def voxel(self) -> float:
-        return self.cube_size / self.resolution
+    def cubes(self) -> tuple[float, ...]:
+        """The cube edge of each scale (m)."""
+        return tuple(self.cube_size * s for s in self.scales)
+
+    @property
+    def code_channels(self) -> int:
+        """Channels of an encoded patch: (depth, intensity) per scale."""
+        return len(CHANNELS) * len(self.scales)
+
+
+def channel_names(channels: tuple[str, ...], patch: PatchParams) -> tuple[str, ...]:
+    """Names of a decoded patch's channels: `channels`, then per scale with its cube where there are several."""
+    if len(patch.scales) == 1:
+        return tuple(channels)
+    return tuple(f"{c} {cube:g} m" for cube in patch.cubes for c in channels)
 
 
 def _pack(cells: np.ndarray) -> np.ndarray:
@@ -73,15 +95,13 @@ def _pack(cells: np.ndarray) -> np.ndarray:
     return (c[:, 0] << 42) | (c[:, 1] << 21) | c[:, 2]
 
 
-class PatchExtractor:
-    """Per-scan structure answering patch and point-count queries for many keypoints at once."""
+class _Cells:
+    """A scan pre-aggregated for one cube edge: cells sorted into buckets of a quarter cube."""
 
-    def __init__(self, points: np.ndarray, intensity: np.ndarray, params: PatchParams):
-        self.params = params
-        points = np.asarray(points, np.float64)
-        intensity = np.asarray(intensity, np.float64)
+    def __init__(self, points: np.ndarray, intensity: np.ndarray, cube: float, params: PatchParams):
+        self.cube = cube
         if params.grid_factor > 0:
-            cell = params.voxel / params.grid_factor
+            cell = cube / params.resolution / params.grid_factor
             key = _pack(np.floor(points / cell).astype(np.int64))
             _, inverse, weight = np.unique(key, return_inverse=True, return_counts=True)
             sums = np.stack([np.bincount(inverse, points[:, i], len(weight)) for i in range(3)], 1)
@@ -89,8 +109,7 @@ class PatchExtractor:
             isum = np.bincount(inverse, intensity, len(weight))
         else:
             centroid, weight, isum = points, np.ones(len(points)), intensity
-        bucket = params.cube_size / BUCKETS_PER_EDGE
-        bkey = _pack(np.floor(centroid / bucket).astype(np.int64))
+        bkey = _pack(np.floor(centroid / (cube / BUCKETS_PER_EDGE)).astype(np.int64))
         order = np.argsort(bkey, kind="stable")
         self.bucket_keys, starts = np.unique(bkey[order], return_index=True)
         self.bucket_starts = np.append(starts, len(order)).astype(np.int64)
@@ -98,28 +117,49 @@ class PatchExtractor:
         self.weight = np.ascontiguousarray(weight[order], np.float64)
         self.isum = np.ascontiguousarray(isum[order], np.float64)
 
-    def _run(self, keypoints: np.ndarray, counts_only: bool) -> tuple[np.ndarray, np.ndarray]:
-        p = self.params
-        keypoints = np.asarray(keypoints, np.float64).reshape(-1, 3)
+    def run(self, keypoints: np.ndarray, params: PatchParams, counts_only: bool) -> tuple[np.ndarray, np.ndarray]:
+        """uint8 (K, 2, R, R) patches (R = 1 when `counts_only`) and points per cube (K,)."""
         # Visit keypoints in bucket order, so neighbouring cubes read the same cells from cache.
-        order = np.argsort(_pack(np.floor(keypoints / (p.cube_size / BUCKETS_PER_EDGE)).astype(np.int64)))
-        res = 1 if counts_only else p.resolution
+        order = np.argsort(_pack(np.floor(keypoints / (self.cube / BUCKETS_PER_EDGE)).astype(np.int64)))
+        res = 1 if counts_only else params.resolution
         out = np.zeros((len(keypoints), 2, res, res), np.uint8)
         counts = np.zeros(len(keypoints), np.int64)
         _extract(self.centroid, self.weight, self.isum, self.bucket_keys, self.bucket_starts,
-                 np.ascontiguousarray(keypoints[order]), p.cube_size, p.resolution, p.frame == "view",
+                 np.ascontiguousarray(keypoints[order]), self.cube, params.resolution, params.frame == "view",
                  counts_only, out, counts)
         unsort = np.empty_like(order)
         unsort[order] = np.arange(len(order))
         return out[unsort], counts[unsort]
 
+
+class PatchExtractor:
+    """Per-scan structure answering patch and point-count queries for many keypoints at once."""
+
+    def __init__(self, points: np.ndarray, intensity: np.ndarray, params: PatchParams):
+        self.params = params
+        self.points = np.asarray(points, np.float64)
+        self.intensity = np.asarray(intensity, np.float64)
+        self._cells: dict[float, _Cells] = {}
+
+    def _at(self, cube: float) -> _Cells:
+        if cube not in self._cells:
+            self._cells[cube] = _Cells(self.points, self.intensity, cube, self.params)
+        return self._cells[cube]
+
     def patches(self, keypoints: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """uint8 patches (K, 2, R, R) — channels (depth, intensity), 0 = empty — and points per cube (K,)."""
-        return self._run(keypoints, counts_only=False)
+        """uint8 patches (K, 2 x scales, R, R) — channels (depth, intensity) per scale, 0 = empty — and
+        points per `cube_size` cube (K,)."""
+        keypoints = np.asarray(keypoints, np.float64).reshape(-1, 3)
+        runs = [self._at(cube).run(keypoints, self.params, False) for cube in self.params.cubes]
+        patches = np.concatenate([codes for codes, _ in runs], axis=1)
+        if 1.0 in self.params.scales:  # that pass counted the points of the cube_size cube
+            return patches, runs[self.params.scales.index(1.0)][1]
+        return patches, self.counts(keypoints)
 
     def counts(self, keypoints: np.ndarray) -> np.ndarray:
-        """Number of scan points inside each keypoint's cube (K,)."""
-        return self._run(keypoints, counts_only=True)[1]
+        """Number of scan points inside each keypoint's `cube_size` cube (K,)."""
+        keypoints = np.asarray(keypoints, np.float64).reshape(-1, 3)
+        return self._at(self.params.cube_size).run(keypoints, self.params, True)[1]
 
 
 def extract_patches(points: np.ndarray, intensity: np.ndarray, keypoints: np.ndarray,
@@ -129,11 +169,15 @@ def extract_patches(points: np.ndarray, intensity: np.ndarray, keypoints: np.nda
 
 
 def decode(codes: np.ndarray, channels: tuple[str, ...] = CHANNELS) -> np.ndarray:
-    """uint8 patches (..., 2, R, R) to float32 in [0, 1] with `EMPTY` for empty voxels, keeping `channels`."""
+    """uint8 patches (..., 2 x scales, R, R) to float32 in [0, 1] with `EMPTY` for empty voxels, keeping
+    `channels` of every scale (scale-major: (..., len(channels) x scales, R, R))."""
     unknown = [c for c in channels if c not in CHANNELS]
     if unknown or not channels:
         raise DataError(f"data.channels={list(channels)}: choose from {list(CHANNELS)}")
-    codes = codes[..., [CHANNELS.index(c) for c in channels], :, :]
+    scales, rest = divmod(codes.shape[-3], len(CHANNELS))
+    if rest:
+        raise DataError(f"patches of {codes.shape[-3]} channels: expected (depth, intensity) per scale")
+    codes = codes[..., [s * len(CHANNELS) + CHANNELS.index(c) for s in range(scales) for c in channels], :, :]
     values = (codes.astype(np.float32) - 1.0) / 254.0
     return np.where(codes == 0, np.float32(EMPTY), values)
 

@@ -1,10 +1,11 @@
-"""How a cache part stores its patches: `dense` (one (P, 2, R, R) uint8 array) or `sparse` (only the
-occupied voxels: a patch is mostly empty, code 0 in both channels, so storing each occupied voxel's
-position and two codes takes ~5x less disk at the default settings; `zoo.bench` suite `cache`). Both are
-memory-mapped and read by row, so a training process never loads a split whole.
+"""How a cache part stores its patches: `dense` (one (P, C, R, R) uint8 array, C = 2 per patch scale)
+or `sparse` (only the occupied voxels: a patch is mostly empty, code 0 in every channel, so storing each
+occupied voxel's position and C codes takes ~5x less disk at the default settings; `zoo.bench` suite
+`cache`). Both are memory-mapped and read by row, so a training process never loads a split whole.
 
 Sparse arrays of a part: `voxel_start` (P+1,) int64 row offsets, `voxel_index` (V,) uint16 positions in
-the R x R grid, `voxel_codes` (V, 2) uint8 depth and intensity codes.
+the R x R grid, `voxel_codes` (V, C) uint8 codes (depth and intensity of each scale; 0 where a voxel is
+empty at that scale).
 """
 from __future__ import annotations
 
@@ -26,7 +27,7 @@ def check_storage(storage: str, resolution: int) -> None:
 
 
 def encode(patches: np.ndarray, storage: str, chunk: int = 4096) -> dict[str, np.ndarray]:
-    """The arrays that store uint8 patches (P, 2, R, R) in `storage` (sparse: `chunk` patches at a time,
+    """The arrays that store uint8 patches (P, C, R, R) in `storage` (sparse: `chunk` patches at a time,
     so the temporary index arrays stay small)."""
     if storage == "dense":
         return {"patches": patches}
@@ -56,15 +57,20 @@ class PartPatches:
             self.start, self.index, self.codes = (np.load(directory / f"{name}.npy", mmap_mode="r", allow_pickle=False)
                                                   for name in ("voxel_start", "voxel_index", "voxel_codes"))
 
+    @property
+    def code_channels(self) -> int:
+        """Codes per voxel (2 per patch scale)."""
+        return (self.dense if self.dense is not None else self.codes).shape[1]
+
     def rows(self, rows: np.ndarray) -> np.ndarray:
-        """uint8 patches (len(rows), 2, R, R)."""
+        """uint8 patches (len(rows), C, R, R)."""
         if self.dense is not None:
             return np.asarray(self.dense[rows])
-        r = self.resolution
+        r, c = self.resolution, self.code_channels
         begin, end = self.start[rows], self.start[rows + 1]
         counts = end - begin
         owner = np.repeat(np.arange(len(rows)), counts)
         voxel = np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts) + np.repeat(begin, counts)
-        out = np.zeros((len(rows), r * r, 2), np.uint8)
+        out = np.zeros((len(rows), r * r, c), np.uint8)
         out[owner, self.index[voxel]] = self.codes[voxel]
-        return out.transpose(0, 2, 1).reshape(len(rows), 2, r, r)
+        return out.transpose(0, 2, 1).reshape(len(rows), c, r, r)

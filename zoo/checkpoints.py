@@ -116,4 +116,5 @@ def check_resume(path: str | Path, module: DescriptorModule) -> None:
         if saved.get(key) != mine.get(key):
             raise DataError(f"{path}: checkpoint of {describe(saved)} with in_channels={saved.get('in_channels')}, "
                             f"but this run builds {describe(mine)} with in_channels={mine.get('in_channels')} "
-                            f"({key} differs); pick the matching backbone/head/data.channels or drop ckpt_path")
+                            f"({key} differs); pick the matching backbone/head/data.channels/data.patch.scales or "
+                            "drop ckpt_path")

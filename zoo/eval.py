@@ -5,7 +5,9 @@ the `Descriptor` interface, and writes `metrics.json` (`fpr95/<method>`, `auc/<m
 `ms_per_keypoint/<method>`), `report.md` (method, feature size, FPR95 %), `results.csv` and `roc.png`.
 A data config with one sequence split by spans (`data=folder`) is evaluated on the whole sequence; frames
 a checkpoint was trained on are named in a warning. A checkpoint whose patch definition differs from
-the data config's is refused (in an ensemble, `ckpts=[[RUN,RUN]]`, its first member's).
+the data config's is refused (in an ensemble, `ckpts=[[RUN,RUN]]`, its first member's), but for its
+`scales`: every checkpoint cuts its own patches from the scans at the test keypoints, so models of one
+cube and of several scales are compared on the same pairs.
 """
 from __future__ import annotations
 
@@ -32,13 +34,18 @@ from zoo.observations import pair_scores
 from zoo.plots import roc_figure
 
 
-def check_patch(d: LearnedDescriptor, dm: PatchPairDataModule, path: Path) -> None:
-    """The data config must cut the patches the checkpoint was trained on."""
+def check_patch(d: LearnedDescriptor, dm: PatchPairDataModule, path: Path, cached: bool = False) -> None:
+    """The data config must select the keypoints the checkpoint was trained on, with its patch definition
+    but for `scales` (the checkpoint cuts its own patches); `cached` (the data's cached patches are fed to
+    the checkpoint): the scales too."""
+    def text(value) -> str:  # as written on the command line
+        return f"[{','.join(f'{v:g}' for v in value)}]" if isinstance(value, tuple) else str(value)
+
     mine, theirs = asdict(dm.patch), asdict(d.patch)
     for key, value in mine.items():
-        if theirs[key] != value:
-            raise DataError(f"data.patch.{key}={value}, but {path} was trained with {key}={theirs[key]}; "
-                            f"evaluate it with data.patch.{key}={theirs[key]}")
+        if theirs[key] != value and (cached or key != "scales"):
+            raise DataError(f"data.patch.{key}={text(value)}, but {path} was trained with {key}={text(theirs[key])}; "
+                            f"evaluate it with data.patch.{key}={text(theirs[key])}")
 
 
 def overlapping_frames(d: LearnedDescriptor, dm: PatchPairDataModule) -> list[str]:

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import inspect
 import json
+from dataclasses import asdict
 from pathlib import Path
 
 import hydra
@@ -21,7 +22,7 @@ from torch import nn
 
 from datamodules.configs import CONFIG_DIR
 from datamodules.errors import DataError
-from datamodules.patches import EMPTY
+from datamodules.patches import EMPTY, PatchParams
 from zoo.app import clean_errors, write_outputs
 from zoo.checkpoints import load_module, resolve_checkpoint
 from zoo.heads.metric import MetricHead
@@ -94,12 +95,15 @@ def export(module: DescriptorModule, fmt: str, out: Path, check_batch: int = 7) 
     data = module.hparams.data or {}
     card = {"model": module.name, "descriptor_size": module.descriptor_size, "in_channels": module.hparams.in_channels,
             "score": "logit difference (higher = more alike)" if "scorer" in errors else "minus Euclidean distance",
-            "patch": data.get("patch"), "channels": data.get("channels"), "keypoints": data.get("keypoints"),
+            "patch": asdict(PatchParams(**data["patch"])) if "patch" in data else None,  # with its scales
+            "channels": data.get("channels"), "keypoints": data.get("keypoints"),
             "sensor": data.get("sensor"), "extraction_version": data.get("extraction_version"),
             "encoding": {"empty_voxel": EMPTY, "depth": "mean offset along the patch frame's depth axis (view: the "
                          "horizontal bearing to the keypoint; sensor: x), [-cube/2, cube/2] -> [0, 1]",
                          "intensity": "mean intensity in [0, 1]", "rows": "row 0 = top of the cube",
-                         "columns": "column 0 = the viewer's left (right = depth x up)"}}
+                         "columns": "column 0 = the viewer's left (right = depth x up)",
+                         "layout": "for each of patch.scales in order (a cube of edge cube_size x scale), the "
+                                   "channels in order"}}
     (out / "descriptor.json").write_text(json.dumps(card, indent=2) + "\n")
     return errors
 

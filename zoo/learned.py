@@ -83,7 +83,7 @@ class LearnedDescriptor(Descriptor):
         return nullcontext()
 
     def embed_codes(self, codes: np.ndarray) -> np.ndarray:
-        """uint8 patches (K, 2, R, R) as the extractor writes them -> (K, size) float32 descriptors."""
+        """uint8 patches (K, 2 x scales, R, R) as the extractor writes them -> (K, size) float32 descriptors."""
         out = np.empty((len(codes), self.size), np.float32)
         with torch.no_grad():
             for i in range(0, len(codes), self.batch):
@@ -92,7 +92,7 @@ class LearnedDescriptor(Descriptor):
         return out
 
     def patches(self, points: np.ndarray, intensity: np.ndarray, keypoints: np.ndarray) -> np.ndarray:
-        """uint8 patches (K, 2, R, R) of the keypoints, with this checkpoint's patch definition."""
+        """uint8 patches (K, 2 x scales, R, R) of the keypoints, with this checkpoint's patch definition."""
         return PatchExtractor(points, intensity, self.patch).patches(keypoints)[0]
 
     def _describe(self, points: np.ndarray, intensity: np.ndarray, keypoints: np.ndarray) -> np.ndarray:

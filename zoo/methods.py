@@ -31,14 +31,15 @@ def checkpoint_files(entries: list[str]) -> list[Path]:
 
 def method_name(d: Descriptor) -> str:
     """'DenseNet+MetricHead', with the channels where not both, the patch frame where not `view` and the
-    cube where not the default; 'Ensemble[...]' of its members' names; a handcrafted one's name."""
+    cubes where not the default single one; 'Ensemble[...]' of its members' names; a handcrafted one's name."""
     if isinstance(d, Ensemble):
         return "Ensemble[" + ", ".join(method_name(m) for m in d.members) + "]"
     if d.patch is None:  # handcrafted
         return d.name
     notes = [] if len(d.channels) == len(CHANNELS) else [f"{'+'.join(d.channels)} only"]
     notes += [] if d.patch.frame == "view" else [f"{d.patch.frame} frame"]
-    notes += [] if d.patch.cube_size == PatchParams.cube_size else [f"{d.patch.cube_size:g} m cube"]
+    if d.patch.cubes != (PatchParams.cube_size,):
+        notes += [f"{'+'.join(f'{c:g}' for c in d.patch.cubes)} m cube{'s' if len(d.patch.cubes) > 1 else ''}"]
     return d.name + (f" ({', '.join(notes)})" if notes else "")
 
 

@@ -23,7 +23,7 @@ from torchmetrics.classification import BinaryAUROC, BinaryROC
 
 from datamodules.errors import DataError
 from datamodules.params import config_params
-from datamodules.patches import CHANNELS
+from datamodules.patches import CHANNELS, PatchParams, channel_names
 from zoo.metrics import FPR95
 from zoo.mining import MiningParams, hard_negative_loss
 from zoo.plots import patch_pairs_figure, roc_figure
@@ -179,8 +179,10 @@ class DescriptorModule(L.LightningModule):
         y, scores = y.cpu().numpy(), scores.float().cpu().numpy()
         n = self.hparams.figure_pairs
         pick = np.r_[np.flatnonzero(y == 1)[: n // 2], np.flatnonzero(y == 0)[: n - n // 2]]
+        patch = PatchParams(**(self.hparams.data or {}).get("patch", {}))
+        names = channel_names(tuple(self.hparams.channels or CHANNELS), patch)
         return patch_pairs_figure(a[pick].cpu().numpy(), b[pick].cpu().numpy(), y[pick], scores[pick],
-                                  channels=tuple(self.hparams.channels or CHANNELS)[: a.shape[1]])
+                                  channels=names[: a.shape[1]])
 
     @staticmethod
     def _update(metrics: tuple, scores: torch.Tensor, y: torch.Tensor) -> None:

@@ -20,6 +20,7 @@ from omegaconf import DictConfig
 from datamodules.configs import CONFIG_DIR
 from datamodules.datamodule import SPLITS, PatchPairDataModule
 from datamodules.mix import MixDataModule
+from datamodules.patches import channel_names
 from datamodules.scans.poses import relative_to_first, write_poses
 from datamodules.scans.span import FrameSpan
 from zoo.app import clean_errors, write_outputs
@@ -43,7 +44,7 @@ def sample_figure(dm: PatchPairDataModule, split: str, count: int, path: Path) -
     neg = rng.choice(np.flatnonzero(arrays["labels"] == 0), count - count // 2, replace=False)
     pick = arrays["pairs"][np.r_[pos, neg]]
     fig = patch_pairs_figure(store[pick[:, 0]].numpy(), store[pick[:, 1]].numpy(),
-                             arrays["labels"][np.r_[pos, neg]], channels=dm.channels)
+                             arrays["labels"][np.r_[pos, neg]], channels=channel_names(dm.channels, dm.patch))
     fig.savefig(path, dpi=80)
 
 

@@ -11,6 +11,7 @@ from datamodules import datamodule
 from datamodules.datamodule import PatchPairDataModule
 from datamodules.datasets import PatchStore
 from datamodules.errors import DataError
+from datamodules.patches import PatchParams
 from datamodules.scans.synthetic.sequence import SyntheticSequence
 from tests.conftest import REPO
 
@@ -49,7 +50,7 @@ def test_training_items_are_balanced_and_carry_their_places(prepared):
 def test_places_of_several_sequences_get_their_own_sequence_and_track_ids(prepared):
     dirs = [prepared.cache_dir / split / "000" for split in ("val", "test")]
     sizes = [len(np.load(d / "track.npy")) for d in dirs]
-    store = PatchStore(dirs, sizes, ("depth",), 64)
+    store = PatchStore(dirs, sizes, ("depth",), PatchParams())
     store.place_base = (3, 100)
     places = store.places(np.array([sizes[0] + 1, 0]))  # the second part's row 1, then the first's row 0
     tracks = [np.load(d / "track.npy") for d in dirs]
@@ -86,6 +87,21 @@ def test_channels_are_selectable_without_new_extraction(prepared):
     depth.setup()
     a, _, _ = next(iter(depth.val_dataloader()))
     assert a.shape[2] == 1 and depth.in_channels == 1
+
+
+def test_scales_add_channels_to_the_same_observations(prepared):
+    assert "scales" not in prepared._description()["patch"]  # one scale: the cache keys from before scales
+    scales = tiny(prepared.cache_root.parent, patch={"scales": [1.0, 1.5]})
+    assert scales.cache_dir != prepared.cache_dir
+    scales.setup()
+    assert scales.in_channels == 4 and scales.store("test").patch.code_channels == 4
+    one, two = prepared.store("test"), scales.store("test")
+    assert len(one) == len(two)
+    index = np.arange(0, len(one), 7)
+    np.testing.assert_array_equal(two.codes(index)[:, :2], one.codes(index))
+    assert (two.codes(index)[:, 2:] > 0).sum() > (one.codes(index) > 0).sum()  # the larger cube holds more
+    a, b, *_ = next(iter(scales.train_dataloader()))
+    assert a.shape == b.shape == (8, 2, 4, 64, 64)
 
 
 def test_cache_dir_changes_with_the_extraction_version(tmp_path, monkeypatch):

@@ -70,6 +70,13 @@ def test_sparse_encoding_of_known_patches(tmp_path):
     assert none["voxel_start"].tolist() == [0] and none["voxel_codes"].shape == (0, 2)
     chunked = encode(patches, "sparse", chunk=2)  # chunks give the same arrays
     assert all(np.array_equal(chunked[k], arrays[k]) for k in arrays)
+    scales = np.concatenate([patches, np.zeros_like(patches)], 1)  # two scales: 4 codes per voxel
+    scales[1, 2:, 3, 0] = (3, 4)  # a voxel occupied at the larger scale only
+    arrays = encode(scales, "sparse")
+    assert arrays["voxel_start"].tolist() == [0, 1, 2, 4] and arrays["voxel_codes"].shape == (4, 4)
+    for name, array in arrays.items():
+        np.save(tmp_path / f"{name}.npy", array)
+    np.testing.assert_array_equal(PartPatches(tmp_path, 4).rows(np.array([1, 2, 0])), scales[[1, 2, 0]])
 
 
 KILLED = """

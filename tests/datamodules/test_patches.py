@@ -1,8 +1,10 @@
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
 from datamodules.errors import DataError
-from datamodules.patches import EMPTY, PatchExtractor, PatchParams, decode, extract_patches
+from datamodules.patches import EMPTY, PatchExtractor, PatchParams, channel_names, decode, extract_patches
 from datamodules.scans.synthetic.sequence import SyntheticSequence
 
 EXACT = PatchParams(cube_size=1.6, grid_factor=0)
@@ -118,7 +120,32 @@ def test_decode_selects_channels():
         decode(codes, ("colour",))
 
 
-@pytest.mark.parametrize("bad", [{"cube_size": 0.0}, {"cube_size": -1.0}, {"frame": "world"}])
+@pytest.mark.parametrize("params", [EXACT, GRID])
+def test_scales_hold_the_same_keypoint_in_larger_cubes(params):
+    pts, inten = _wall(10.3)  # 2 m x 2 m, 0.3 m behind the keypoint
+    key = np.array([[10.0, 0.0, 0.0]])
+    two = replace(params, scales=(1.0, 2.0))
+    codes, counts = extract_patches(pts, inten, key, two)
+    assert codes.shape == (1, 4, 64, 64) and two.code_channels == 4
+    np.testing.assert_array_equal(codes[:, :2], extract_patches(pts, inten, key, params)[0])
+    assert counts[0] == 160 * 160  # the points of the 1.6 m cube, as without scales
+    big = decode(codes)[0, 2:]  # the 3.2 m cube: the wall fills its middle 2 m, rows and columns 12..51
+    occupied = np.argwhere(big[0] != EMPTY)
+    assert occupied.min(0).tolist() == [12, 12] and occupied.max(0).tolist() == [51, 51] and len(occupied) == 40 * 40
+    np.testing.assert_allclose(big[0][big[0] != EMPTY], 0.3 / 3.2 + 0.5, atol=1 / 254)
+    np.testing.assert_allclose(big[1][big[1] != EMPTY], 0.3, atol=1 / 254)
+
+
+def test_decode_keeps_the_selected_channels_of_every_scale():
+    codes = np.arange(1, 5, dtype=np.uint8)[None, :, None, None] * np.ones((2, 4, 3, 3), np.uint8)
+    np.testing.assert_allclose(decode(codes, ("intensity",))[0, :, 0, 0], (np.array([2, 4]) - 1) / 254)
+    np.testing.assert_allclose(decode(codes)[0, :, 0, 0], (np.arange(1, 5) - 1) / 254)
+    assert channel_names(("intensity",), PatchParams(scales=(1.0, 1.5))) == ("intensity 1.6 m", "intensity 2.4 m")
+    assert channel_names(("depth", "intensity"), PatchParams()) == ("depth", "intensity")
+
+
+@pytest.mark.parametrize("bad", [{"cube_size": 0.0}, {"cube_size": -1.0}, {"frame": "world"}, {"scales": ()},
+                                 {"scales": (1.0, 0.0)}])
 def test_bad_patch_config(bad):
     with pytest.raises(DataError, match="data.patch"):
         PatchParams(**bad)

@@ -40,7 +40,9 @@ def scans():
 def untrained(backbone: str, head: str, **patch) -> LearnedDescriptor:
     """Seed-0 weights, fp32; `patch` overrides fields of DATA's patch definition."""
     torch.manual_seed(0)
-    module = DescriptorModule({"name": backbone}, {"name": head}, data={**DATA, "patch": {**DATA["patch"], **patch}})
+    in_channels = 2 * len(patch.get("scales", [1.0]))
+    module = DescriptorModule({"name": backbone}, {"name": head}, in_channels,
+                              data={**DATA, "patch": {**DATA["patch"], **patch}})
     return LearnedDescriptor(module, f"{backbone}+{head}", precision="fp32")
 
 
@@ -61,11 +63,13 @@ def test_sampled_keypoints_are_the_data_pipelines(run, scans):
     np.testing.assert_array_equal(d.describe(scan).keypoints, scan.points[expected].astype(np.float64))
 
 
-def test_describe_equals_the_training_modules_embedding_of_the_same_patches(scans):
-    d = untrained("resnet8", "metric")
+@pytest.mark.parametrize("scales", [[1.0], [1.0, 1.5]])
+def test_describe_equals_the_training_modules_embedding_of_the_same_patches(scans, scales):
+    d = untrained("resnet8", "metric", scales=scales)
     scan = scans[0]
     keys = scan.points[::2000].astype(np.float64)
-    codes = PatchExtractor(scan.points, scan.intensity, d.patch).patches(keys)[0]
+    codes = PatchExtractor(scan.points, scan.intensity, PatchParams(scales=tuple(scales))).patches(keys)[0]
+    assert codes.shape[1] == 2 * len(scales) and d.patch.scales == tuple(scales)
     with torch.no_grad():
         expected = d.module.embed(torch.from_numpy(decode(codes))).numpy()
     np.testing.assert_allclose(d.describe(scan, keys).descriptors, expected, atol=1e-5)

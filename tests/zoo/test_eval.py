@@ -7,9 +7,11 @@ from types import SimpleNamespace
 import pytest
 import torch
 
+from datamodules.errors import DataError
 from datamodules.patches import PatchParams
 from tests.conftest import REPO
 from tests.zoo.test_train import SHORT, TINY_DATA
+from zoo.eval import check_patch
 from zoo.methods import method_name
 
 
@@ -35,6 +37,17 @@ def test_method_names_tell_channels_patch_frame_and_cube_apart():
                        ) == "ResNet8+Hinge (depth only, sensor frame)"
     assert method_name(SimpleNamespace(name="DenseNet+MetricHead", channels=both, patch=PatchParams(cube_size=2.4))
                        ) == "DenseNet+MetricHead (2.4 m cube)"
+    assert method_name(SimpleNamespace(name="DenseNet+MetricHead", channels=both, patch=PatchParams(scales=(1, 1.5)))
+                       ) == "DenseNet+MetricHead (1.6+2.4 m cubes)"
+
+
+def test_other_scales_are_evaluated_on_the_same_pairs_unless_cached_patches_are_fed():
+    two, one = SimpleNamespace(patch=PatchParams(scales=(1.0, 1.5))), SimpleNamespace(patch=PatchParams())
+    check_patch(two, one, "run.ckpt")  # the checkpoint cuts its own patches at the data's keypoints
+    with pytest.raises(DataError, match=r"data\.patch\.scales=\[1\], but run\.ckpt .*scales=\[1,1\.5\]$"):
+        check_patch(two, one, "run.ckpt", cached=True)
+    with pytest.raises(DataError, match=r"data\.patch\.cube_size=1\.6, but run\.ckpt"):
+        check_patch(SimpleNamespace(patch=PatchParams(cube_size=2.4)), one, "run.ckpt")
 
 
 def test_a_nested_list_of_checkpoints_is_evaluated_as_one_ensemble(trained, tmp_path):

@@ -28,7 +28,18 @@ def test_exported_equals_eager(backbone, head, fmt, tmp_path):
     assert set(errors) == ({"embedder", "scorer"} if head == "metric" else {"embedder"})
     assert all(e <= 1e-4 for e in errors.values()), errors
     card = json.loads((tmp_path / "descriptor.json").read_text())
-    assert card["patch"] == DATA["patch"] and card["descriptor_size"] == module.descriptor_size
+    assert card["patch"] == {**DATA["patch"], "scales": [1.0]} and card["descriptor_size"] == module.descriptor_size
+
+
+def test_a_patch_of_two_scales_exports_with_four_input_channels(tmp_path):
+    torch.manual_seed(0)
+    data = {**DATA, "patch": {**DATA["patch"], "scales": [1.0, 1.5]}}
+    module = DescriptorModule({"name": "resnet8"}, {"name": "metric"}, 4, data=data)
+    errors = export(module, "torchscript", tmp_path)
+    assert all(e <= 1e-4 for e in errors.values()), errors
+    card = json.loads((tmp_path / "descriptor.json").read_text())
+    assert card["in_channels"] == 4 and card["patch"]["scales"] == [1.0, 1.5]
+    assert torch.jit.load(tmp_path / "embedder.pt")(torch.zeros(3, 4, 64, 64)).shape == (3, module.descriptor_size)
 
 
 def test_export_cli_and_a_bad_format(tmp_path):

@@ -1,6 +1,8 @@
 import numpy as np
+import open3d as o3d
 import pytest
 
+from zoo.handcrafted.neighbourhoods import normals
 from zoo.registry import HANDCRAFTED
 from zoo.handcrafted.shape_context import azimuth_shifts, shape_context_3d
 from zoo.handcrafted.shot import shot
@@ -23,10 +25,13 @@ def _corner(n=6000, seed=1):
 
 
 def _before_and_after_motion(describe, seed=2):
-    """Descriptors of corner keypoints, and of the same keypoints after a rigid motion of the cloud."""
+    """Descriptors of corner keypoints, and of the same keypoints after a rigid motion of the cloud. The
+    corner has 2 mm of noise: on exact planes, points lie on 3DSC's equator bin edge, where rounding
+    differences of 1e-11 in the normal (another normal estimator) move whole planes between bins; SHOT's
+    invariance is tested on the same noisy corner."""
     q, _ = np.linalg.qr(np.random.default_rng(seed).normal(size=(3, 3)))
     rot, t = q * np.sign(np.linalg.det(q)), np.array([0.3, -0.2, 0.1])
-    pts = _corner()
+    pts = _corner() + np.random.default_rng(5).normal(0, 0.002, (6000, 3))
     keys = pts[::300]
     return describe(pts, keys, 1.0), describe(pts @ rot.T + t, keys @ rot.T + t, 1.0)
 
@@ -94,3 +99,12 @@ def test_fpfh_histograms_are_normalised():
     # Open3D: each angle histogram is the keypoint's SPFH (sum 100) plus the normalised weighted
     # neighbour SPFHs (sum 100)
     np.testing.assert_allclose(sums, 200.0, rtol=1e-3)
+
+
+def test_normals_equal_open3d_tensor_normals():
+    pts = _corner()
+    cloud = o3d.t.geometry.PointCloud(o3d.core.Tensor(pts))
+    cloud.estimate_normals(max_nn=30, radius=0.5)
+    cloud.orient_normals_towards_camera_location(o3d.core.Tensor(np.zeros(3)))
+    np.testing.assert_allclose(normals(pts), cloud.point.normals.numpy(), atol=1e-6)
+    assert (np.einsum("ij,ij->i", normals(pts), pts) < 0).all()  # towards the sensor at the origin

@@ -84,7 +84,7 @@ def fidelity(ckpt: str, data: DictConfig, cfg: DictConfig) -> dict[str, float]:
     (default precision, and compiled where `cfg.compile`), all scored by the head in fp32."""
     d = LearnedDescriptor.from_checkpoint(ckpt)
     dm = evaluation_data(data)
-    check_patch(d, dm, Path(ckpt))
+    check_patch(d, dm, Path(ckpt), cached=True)
     dm.prepare_data()
     arrays = dm.pair_arrays("test")
     pairs, labels = np.array(arrays["pairs"]), torch.from_numpy(np.array(arrays["labels"]))
