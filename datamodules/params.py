@@ -16,8 +16,8 @@ T = TypeVar("T")
 
 def config_params(cls: type[T], node: Mapping, key: str) -> T:
     """The dataclass `cls` of config node `key`: interpolations resolved, each value converted to its
-    field's type (an OmegaConf structured config; lists of tuple fields become tuples), then `cls`'s own
-    checks. `node` may also be a plain dict (a config converted by Hydra's instantiate).
+    field's type (an OmegaConf structured config; lists of tuple fields become tuples, a single value a
+    tuple of one), then `cls`'s own checks. `node` may also be a plain dict (a config converted by Hydra's instantiate).
     A value that does not convert or resolve, an unknown key or a node that is not a mapping stops with
     a `DataError` naming the key."""
     own = fields(cls)
@@ -32,6 +32,8 @@ def config_params(cls: type[T], node: Mapping, key: str) -> T:
         values = dict(node)  # converted by Hydra's instantiate: resolved already
     else:
         raise DataError(f"{key}: expected a mapping of {names}")
+    tuples = {f.name for f in own if str(f.type).startswith("tuple")}
+    values = {k: [v] if k in tuples and isinstance(v, (int, float, str)) else v for k, v in values.items()}
     try:
         values = OmegaConf.to_container(OmegaConf.merge(schema, values))
     except ConfigKeyError as err:
@@ -39,5 +41,4 @@ def config_params(cls: type[T], node: Mapping, key: str) -> T:
     except OmegaConfBaseException as err:
         raise DataError(f"{key}.{err.full_key}: {str(err.msg).splitlines()[0]}" if err.full_key
                         else f"{key}: {str(err.msg).splitlines()[0]}") from None
-    tuples = {f.name for f in own if str(f.type).startswith("tuple")}
     return cls(**{k: tuple(v) if k in tuples else v for k, v in values.items()})

@@ -61,10 +61,15 @@ class PatchParams:
     def __post_init__(self) -> None:
         if not self.cube_size > 0:
             raise DataError(f"data.patch.cube_size={self.cube_size}: must be > 0 (edge of the cube, m)")
-        object.__setattr__(self, "scales", tuple(float(s) for s in self.scales))  # a list from a checkpoint
-        if not self.scales or not all(s > 0 for s in self.scales):
-            raise DataError(f"data.patch.scales={list(self.scales)}: give one or more cube edges as multiples "
-                            "of cube_size, each > 0 (e.g. [1.0, 1.5])")
+        try:
+            scales = tuple(float(s) for s in self.scales)  # a list from a checkpoint
+        except (TypeError, ValueError):
+            scales = ()
+        if not scales or not all(s > 0 for s in scales):
+            shown = list(self.scales) if isinstance(self.scales, (list, tuple)) else self.scales
+            raise DataError(f"data.patch.scales={shown}: give one or more cube edges as multiples of "
+                            "cube_size, each > 0 (e.g. [1.0, 1.5])")
+        object.__setattr__(self, "scales", scales)
         if self.resolution < 2:
             raise DataError(f"data.patch.resolution={self.resolution}: must be at least 2")
         if self.frame not in FRAMES:

@@ -146,6 +146,9 @@ def test_bad_config_values():
         tiny(None, pairs={"test_pairs": 1.5})
     typed = tiny(None, patch={"cube_size": "2"}, augment={"dropout": "0.1"})  # command-line strings convert
     assert typed.patch.cube_size == 2.0 and type(typed.patch.cube_size) is float and typed.augment.dropout == 0.1
+    assert tiny(None, patch={"scales": 1.5}).patch.scales == (1.5,)  # a single value: a list of one
+    with pytest.raises(DataError, match=r"^data\.patch\.scales\[1\]: Value 'x' of type 'str' could not be converted"):
+        tiny(None, patch={"scales": [1, "x"]})
     with pytest.raises(DataError, match="data.channels"):
         tiny(None, channels=["colour"])
     with pytest.raises(DataError, match=r"data.extract_workers=0: must be >= 1 \(or null for the number of cores\)"):

@@ -89,6 +89,7 @@ PatchPairDataModule(source=functools.partial(SyntheticSequence, frames=5), seque
 """
 
 
+@pytest.mark.slow
 def test_a_process_killed_mid_extraction_leaves_no_part_that_is_served(serial, tmp_path):
     proc = subprocess.Popen([sys.executable, "-c", KILLED.format(sequences=SEQUENCES), str(tmp_path)], cwd=REPO,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)

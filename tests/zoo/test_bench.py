@@ -2,6 +2,8 @@ import json
 import subprocess
 import sys
 
+import pytest
+
 from tests.conftest import REPO
 
 
@@ -10,6 +12,7 @@ def bench(tmp_path, *overrides):
                           capture_output=True, text=True, timeout=600)
 
 
+@pytest.mark.slow
 def test_tables_suite_writes_the_papers_tables_and_marks_extrapolated_cells(tmp_path):
     res = bench(tmp_path, "suites=[tables]", "tables.radii=[0.4,0.8]", "tables.radius=0.8",
                 "tables.samplings=[3.2,1.6]",
@@ -31,6 +34,7 @@ def test_tables_suite_writes_the_papers_tables_and_marks_extrapolated_cells(tmp_
     assert matching.split("|")[2].strip().endswith("*")
 
 
+@pytest.mark.slow
 def test_inference_suite_reports_each_lever(tmp_path):
     res = bench(tmp_path, "suites=[inference]", "inference.backbones=[resnet8]", "inference.heads=[hinge]",
                 "inference.patches=128", "inference.compile=false", "inference.repeats=1")

@@ -2,6 +2,8 @@ import json
 import subprocess
 import sys
 
+import pytest
+
 import numpy as np
 
 from datamodules.scans.folder import FolderSequence
@@ -29,6 +31,7 @@ def test_prepare_writes_poses_metrics_report_and_pairs(tmp_path):
     assert (run / "pairs.png").stat().st_size > 10_000 and "pairs.png" in (run / "report.md").read_text()
 
 
+@pytest.mark.slow
 def test_prepare_on_a_folder_writes_the_poses_of_all_its_frames(tmp_path):
     root, run = tmp_path / "drive", tmp_path / "run"
     root.mkdir()
@@ -56,6 +59,7 @@ def test_bad_value_on_the_command_line(tmp_path):
     assert "Traceback" not in res.stderr
 
 
+@pytest.mark.slow
 def test_prepare_a_mix_reports_each_part_and_eval_refuses_it(tmp_path):
     part = ["source.frames=5", "sequences.train=[]", "sequences.val=[]", "pairs.test_pairs=300",
             "pairs.val_pairs=100", "keypoints.radius=1.5"]

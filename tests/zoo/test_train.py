@@ -139,6 +139,7 @@ def _cli(*args, timeout=900):
                           timeout=timeout)
 
 
+@pytest.mark.slow
 def test_resuming_another_backbone_on_the_command_line(cache, tmp_path):
     cfg = compose_train(cache, tmp_path / "a", *SHORT, "test=false")
     train(cfg)
@@ -147,6 +148,7 @@ def test_resuming_another_backbone_on_the_command_line(cache, tmp_path):
     assert res.returncode == 2 and "DenseNet+MetricHead" in res.stderr and "Traceback" not in res.stderr
 
 
+@pytest.mark.slow
 def test_two_config_multirun(cache, tmp_path):
     res = _cli("-m", "backbone=densenet,resnet8", *TINY_DATA, *SHORT, f"paths.cache_dir={cache}",
                f"hydra.sweep.dir={tmp_path}")
@@ -156,6 +158,7 @@ def test_two_config_multirun(cache, tmp_path):
     assert all(np.isfinite(json.loads(r.read_text())["test/fpr95"]) for r in runs)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("head", ["metric", "hinge"])  # hinge: DDP needs every parameter to get a gradient
 def test_two_process_ddp_on_cpu(cache, tmp_path, head):
     res = _cli("trainer=ddp", f"head={head}", *TINY_DATA, *SHORT, "test=false", f"paths.cache_dir={cache}",
@@ -165,6 +168,7 @@ def test_two_process_ddp_on_cpu(cache, tmp_path, head):
     assert json.loads((tmp_path / "metrics.json").read_text())["steps"] == 4
 
 
+@pytest.mark.slow
 def test_ddp_ranks_extract_their_shares_of_a_fresh_cache(tmp_path):
     res = _cli("trainer=ddp", *TINY_DATA, "data.sequences.train=[0,1]", "data.sequences.test=[2,3]", *SHORT,
                "test=false", f"paths.cache_dir={tmp_path / 'cache'}", f"hydra.run.dir={tmp_path / 'run'}")
