@@ -49,9 +49,9 @@ def extract_sequence(seq: ScanSequence, keypoints: KeypointParams, tracks: Track
                       world.reshape(-1, 3).astype(np.float32)))
         offset += k
     res = patch.resolution
-    arrays = [np.concatenate([p[i] for p in parts]) if parts else empty
-              for i, empty in enumerate([np.zeros((0, patch.code_channels, res, res), np.uint8), np.zeros(0, np.int64),
-                                         np.zeros(0, np.int32), np.zeros((0, 3), np.float32)])]
+    empties = [np.zeros((0, patch.code_channels, res, res), np.uint8), np.zeros(0, np.int64), np.zeros(0, np.int32),
+               np.zeros((0, 3), np.float32)]
+    arrays = [np.concatenate([p[i] for p in parts]) if parts else empty for i, empty in enumerate(empties)]
     stats = {"frames": len(seq), "windows": len(windows), "keypoints": n_keypoints, "tracks": n_tracks}
     if agree:
         stats["exact_agreement"] = float(np.concatenate(agree).mean())

@@ -17,7 +17,8 @@ T = TypeVar("T")
 def config_params(cls: type[T], node: Mapping, key: str) -> T:
     """The dataclass `cls` of config node `key`: interpolations resolved, each value converted to its
     field's type (an OmegaConf structured config; lists of tuple fields become tuples, a single value a
-    tuple of one), then `cls`'s own checks. `node` may also be a plain dict (a config converted by Hydra's instantiate).
+    tuple of one), then `cls`'s own checks. `node` may also be a plain dict (a config converted by
+    Hydra's instantiate).
     A value that does not convert or resolve, an unknown key or a node that is not a mapping stops with
     a `DataError` naming the key."""
     own = fields(cls)

@@ -62,7 +62,7 @@ class PatchParams:
         if not self.cube_size > 0:
             raise DataError(f"data.patch.cube_size={self.cube_size}: must be > 0 (edge of the cube, m)")
         try:
-            scales = tuple(float(s) for s in self.scales)  # a list from a checkpoint
+            scales = () if isinstance(self.scales, str) else tuple(float(s) for s in self.scales)  # a list too
         except (TypeError, ValueError):
             scales = ()
         if not scales or not all(s > 0 for s in scales):

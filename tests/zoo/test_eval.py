@@ -50,6 +50,7 @@ def test_other_scales_are_evaluated_on_the_same_pairs_unless_cached_patches_are_
         check_patch(SimpleNamespace(patch=PatchParams(cube_size=2.4)), one, "run.ckpt")
 
 
+@pytest.mark.slow
 def test_a_nested_list_of_checkpoints_is_evaluated_as_one_ensemble(trained, tmp_path):
     cache, run = trained
     out = tmp_path / "eval"
@@ -100,6 +101,7 @@ def test_missing_or_foreign_checkpoint(tmp_path):
     assert res.returncode == 2 and "weights do not fit" in res.stderr and "Traceback" not in res.stderr
 
 
+@pytest.mark.slow
 def test_eval_refuses_other_patches_and_names_frames_the_model_trained_on(trained, tmp_path):
     cache, run = trained
     res = _run("zoo.eval", *TINY_DATA, cache, f"ckpts=[{run}]", "data.patch.cube_size=3.2",

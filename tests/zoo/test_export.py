@@ -42,6 +42,7 @@ def test_a_patch_of_two_scales_exports_with_four_input_channels(tmp_path):
     assert torch.jit.load(tmp_path / "embedder.pt")(torch.zeros(3, 4, 64, 64)).shape == (3, module.descriptor_size)
 
 
+@pytest.mark.slow
 def test_export_cli_and_a_bad_format(tmp_path):
     torch.manual_seed(0)
     module = DescriptorModule({"name": "resnet8"}, {"name": "metric"}, data=DATA)

@@ -2,9 +2,8 @@ import json
 import subprocess
 import sys
 
-import pytest
-
 import numpy as np
+import pytest
 
 from datamodules.scans.folder import FolderSequence
 from datamodules.scans.io import write_bin
@@ -16,6 +15,7 @@ TINY = ["data.source.frames=5", "data.sequences.train=[0]", "data.sequences.val=
         "data.pairs.test_pairs=300", "data.pairs.val_pairs=100", "data.keypoints.radius=1.5"]
 
 
+@pytest.mark.slow
 def test_prepare_writes_poses_metrics_report_and_pairs(tmp_path):
     run = tmp_path / "run"
     res = subprocess.run([sys.executable, "-m", "zoo.prepare", *TINY, f"paths.cache_dir={tmp_path / 'cache'}",
