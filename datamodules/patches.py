@@ -104,7 +104,7 @@ class _Cells:
     """A scan pre-aggregated for one cube edge: cells sorted into buckets of a quarter cube."""
 
     def __init__(self, points: np.ndarray, intensity: np.ndarray, cube: float, params: PatchParams):
-        self.cube = cube
+        self.cube, self.params = cube, params
         if params.grid_factor > 0:
             cell = cube / params.resolution / params.grid_factor
             key = _pack(np.floor(points / cell).astype(np.int64))
@@ -122,8 +122,9 @@ class _Cells:
         self.weight = np.ascontiguousarray(weight[order], np.float64)
         self.isum = np.ascontiguousarray(isum[order], np.float64)
 
-    def run(self, keypoints: np.ndarray, params: PatchParams, counts_only: bool) -> tuple[np.ndarray, np.ndarray]:
+    def run(self, keypoints: np.ndarray, counts_only: bool) -> tuple[np.ndarray, np.ndarray]:
         """uint8 (K, 2, R, R) patches (R = 1 when `counts_only`) and points per cube (K,)."""
+        params = self.params
         # Visit keypoints in bucket order, so neighbouring cubes read the same cells from cache.
         order = np.argsort(_pack(np.floor(keypoints / (self.cube / BUCKETS_PER_EDGE)).astype(np.int64)))
         res = 1 if counts_only else params.resolution
@@ -155,7 +156,7 @@ class PatchExtractor:
         """uint8 patches (K, 2 x scales, R, R) — channels (depth, intensity) per scale, 0 = empty — and
         points per `cube_size` cube (K,)."""
         keypoints = np.asarray(keypoints, np.float64).reshape(-1, 3)
-        runs = [self._at(cube).run(keypoints, self.params, False) for cube in self.params.cubes]
+        runs = [self._at(cube).run(keypoints, False) for cube in self.params.cubes]
         patches = np.concatenate([codes for codes, _ in runs], axis=1)
         if 1.0 in self.params.scales:  # that pass counted the points of the cube_size cube
             return patches, runs[self.params.scales.index(1.0)][1]
@@ -164,7 +165,7 @@ class PatchExtractor:
     def counts(self, keypoints: np.ndarray) -> np.ndarray:
         """Number of scan points inside each keypoint's `cube_size` cube (K,)."""
         keypoints = np.asarray(keypoints, np.float64).reshape(-1, 3)
-        return self._at(self.params.cube_size).run(keypoints, self.params, True)[1]
+        return self._at(self.params.cube_size).run(keypoints, True)[1]
 
 
 def extract_patches(points: np.ndarray, intensity: np.ndarray, keypoints: np.ndarray,

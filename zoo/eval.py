@@ -44,8 +44,9 @@ def check_patch(d: LearnedDescriptor, dm: PatchPairDataModule, path: Path, cache
     mine, theirs = asdict(dm.patch), asdict(d.patch)
     for key, value in mine.items():
         if theirs[key] != value and (cached or key != "scales"):
-            raise DataError(f"data.patch.{key}={text(value)}, but {path} was trained with {key}={text(theirs[key])}; "
-                            f"evaluate it with data.patch.{key}={text(theirs[key])}")
+            trained = text(theirs[key])
+            raise DataError(f"data.patch.{key}={text(value)}, but {path} was trained with {key}={trained}; "
+                            f"evaluate it with data.patch.{key}={trained}")
 
 
 def overlapping_frames(d: LearnedDescriptor, dm: PatchPairDataModule) -> list[str]:
