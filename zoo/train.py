@@ -60,7 +60,7 @@ def train(cfg: DictConfig) -> dict[str, float]:
     if cfg.test:  # on every rank: the test loop is distributed like the others
         best = trainer.checkpoint_callback.best_model_path if trainer.checkpoint_callback else ""
         # fast_dev_run saves no checkpoint: then the in-memory weights are tested
-        trainer.test(module, datamodule=dm, ckpt_path="best" if best else None, weights_only=True)
+        trainer.test(module, datamodule=dm, ckpt_path=best or None, weights_only=True)
         metrics |= {k: float(v) for k, v in trainer.callback_metrics.items() if k.startswith("test/")}
         if module.test_curve is not None:
             name = module.name

@@ -5,7 +5,13 @@ model_checkpoint:
   monitor: val/fpr95
   mode: min
   save_top_k: 1
-  save_last: true
+  enable_version_counter: false
+  auto_insert_metric_name: false
+last_checkpoint:     # the newest weights, at every validation (save_last above would write them only with a new best)
+  _target_: lightning.pytorch.callbacks.ModelCheckpoint
+  dirpath: ${paths.output_dir}/checkpoints
+  filename: last
+  save_top_k: 1
   enable_version_counter: false
   auto_insert_metric_name: false
 lr_monitor:

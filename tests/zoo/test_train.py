@@ -112,6 +112,7 @@ def test_checkpoint_reloads_to_identical_scores_and_refuses_other_models(cache, 
     assert {"test/fpr95", "test/auc", "val/fpr95_best", "params", "train_seconds"} <= set(metrics)
     for name in ("best.ckpt", "last.ckpt"):
         assert (tmp_path / "checkpoints" / name).is_file()
+    assert torch.load(tmp_path / "checkpoints" / "last.ckpt", weights_only=False)["global_step"] == 4  # newest
     assert json.loads((tmp_path / "metrics.json").read_text())["params"] == metrics["params"]
     assert (tmp_path / "roc.png").is_file() and "test FPR95" in (tmp_path / "report.md").read_text()
     a = load_module(tmp_path / "checkpoints" / "last.ckpt")
