@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from datamodules.cache import DEFAULT_CACHE
+from datamodules.params import config_params
 from datamodules.scans.files import frame_files
 from datamodules.scans.icp import IcpParams, chain_poses
 from datamodules.scans.io import read_frame
@@ -34,7 +35,7 @@ class FolderSequence(ScanSequence):
         self.files = frame_files(self.root)
         self.name = self.root.name
         self.sensor, self.deskew = sensor, deskew
-        self.icp = icp if isinstance(icp, IcpParams) else IcpParams(**(icp or {}))
+        self.icp = icp if isinstance(icp, IcpParams) else config_params(IcpParams, icp or {}, "data.source.icp")
         self.cache_dir = Path(cache_dir) if cache_dir else DEFAULT_CACHE
         self.poses_file = Path(poses) if poses else None
         self._poses: np.ndarray | None = None

@@ -57,9 +57,15 @@ def test_icp_poses_match_exact_and_are_cached(drive, tmp_path, monkeypatch):
     np.testing.assert_allclose(FolderSequence(root, cache_dir=tmp_path).poses, seq.poses)
 
 
-def test_icp_settings_are_validated():
+def test_icp_settings_are_validated(drive):
+    root, _ = drive
     with pytest.raises(DataError, match=r"data\.source\.icp\.method"):
         IcpParams(method="ndt")
+    assert FolderSequence(root, icp={"max_distances": 0.5}).icp.max_distances == (0.5,)  # as on the command line
+    with pytest.raises(DataError, match=r"^data\.source\.icp\.voxel: Value 'fine' of type 'str' could not be"):
+        FolderSequence(root, icp={"voxel": "fine"})
+    with pytest.raises(DataError, match=r"^data\.source\.icp\.radius: unknown key; choose from method, voxel"):
+        FolderSequence(root, icp={"radius": 1.0})
 
 
 def test_real_hdl32e_pair_against_its_ground_truth(real_data, tmp_path):
