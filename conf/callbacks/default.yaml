@@ -7,7 +7,7 @@ model_checkpoint:
   save_top_k: 1
   enable_version_counter: false
   auto_insert_metric_name: false
-last_checkpoint:     # the newest weights, at every validation (save_last above would write them only with a new best)
+last_checkpoint:     # the newest weights, at every validation (ModelCheckpoint's save_last would write them only with a new best)
   _target_: lightning.pytorch.callbacks.ModelCheckpoint
   dirpath: ${paths.output_dir}/checkpoints
   filename: last

@@ -1,7 +1,6 @@
 """SWA over the last steps: validation, checkpoints, the test and the weights left after fitting see the mean
 of the weights after each of those steps; before them, the weights themselves."""
 import lightning as L
-import numpy as np
 import pytest
 import torch
 from lightning.pytorch.callbacks import Callback
@@ -42,13 +41,20 @@ class Record(Callback):
         self.weights.append(module.w.weight.item())
 
 
-def test_the_last_half_of_the_steps_is_averaged_everywhere_after_it_starts(tmp_path):
+def _data():
     torch.manual_seed(0)
-    data = torch.utils.data.DataLoader(torch.utils.data.TensorDataset(torch.randn(64, 1)), batch_size=4)
-    module, record = Line(), Record()
-    trainer = L.Trainer(max_steps=8, val_check_interval=2, limit_val_batches=1, limit_test_batches=1,
-                        callbacks=[WeightAverage(share=0.5), record], default_root_dir=tmp_path,
-                        enable_progress_bar=False, enable_model_summary=False, logger=False)
+    return torch.utils.data.DataLoader(torch.utils.data.TensorDataset(torch.randn(64, 1)), batch_size=4)
+
+
+def _trainer(tmp_path, max_steps, *callbacks):
+    return L.Trainer(max_steps=max_steps, val_check_interval=2, limit_val_batches=1, limit_test_batches=1,
+                     callbacks=list(callbacks), default_root_dir=tmp_path, enable_progress_bar=False,
+                     enable_model_summary=False, logger=False)
+
+
+def test_the_last_half_of_the_steps_is_averaged_everywhere_after_it_starts(tmp_path):
+    data, module, record = _data(), Line(), Record()
+    trainer = _trainer(tmp_path, 8, WeightAverage(share=0.5), record)
     trainer.fit(module, data, data)
     raw = torch.tensor(record.weights)
     assert len(raw) == 8 and raw.diff().abs().min() > 1e-4  # every step moved w
@@ -65,19 +71,23 @@ def test_the_last_half_of_the_steps_is_averaged_everywhere_after_it_starts(tmp_p
     assert module.tested == [pytest.approx(mean(5, 8))]  # the average, as validated
 
 
-@pytest.mark.parametrize("share", [0, 1.5])
+def test_resuming_carries_the_average_on_from_the_raw_weights(tmp_path):
+    data, first, record = _data(), Record(), Record()
+    _trainer(tmp_path, 6, WeightAverage(share=0.5), first).fit(Line(), data, data)  # steps 4..6 averaged
+    checkpoint = tmp_path / "checkpoints" / "epoch=0-step=6.ckpt"
+    module, start = Line(), []
+    resumed = _trainer(tmp_path / "b", 8, WeightAverage(share=0.5), record)  # of 8 steps: 5..8 averaged
+    resumed.callbacks.append(type("Start", (Callback,), {"on_train_start": lambda self, t, m: start.append(
+        m.w.weight.item())})())
+    resumed.fit(module, data, data, ckpt_path=checkpoint, weights_only=False)
+    raw = torch.tensor(first.weights + record.weights)
+    assert len(raw) == 8 and start == [pytest.approx(raw[5].item())]  # training went on from the raw step 6
+    assert module.w.weight.item() == pytest.approx(raw[3:].mean().item())  # the first run's 4..6 kept, + 7, 8
+
+
+@pytest.mark.parametrize("share", [0, 1.5, "half"])
 def test_a_share_outside_zero_to_one_names_the_key(share):
-    with pytest.raises(DataError, match=rf"callbacks\.weight_averaging\.share={share}: .* in \(0, 1\]"):
+    with pytest.raises(DataError, match=rf"callbacks\.weight_averaging\.share={share!r}: .* a number in \(0, 1\]; "
+                                        "leave out callbacks=swa"):
         WeightAverage(share=share)
 
-
-def test_callbacks_swa_trains_and_tests_the_average(tmp_path_factory, tmp_path):
-    from tests.zoo.test_train import SHORT, compose_train
-    from zoo.train import train
-
-    metrics = train(compose_train(tmp_path_factory.mktemp("cache"), tmp_path, *SHORT, "callbacks=swa"))
-    checkpoint = torch.load(tmp_path / "checkpoints" / "last.ckpt", weights_only=False)
-    assert checkpoint["global_step"] == 4 and checkpoint["averaging_state"]["n_averaged"] == 2  # steps 3, 4 of 4
-    averaged, raw = checkpoint["state_dict"], checkpoint["current_model_state"]
-    assert any(not torch.equal(averaged[k], raw[k]) for k in averaged)
-    assert np.isfinite(metrics["test/fpr95"])

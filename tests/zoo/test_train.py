@@ -4,6 +4,7 @@ import re
 import subprocess
 import sys
 
+import lightning as L
 import numpy as np
 import pytest
 import torch
@@ -112,7 +113,6 @@ def test_checkpoint_reloads_to_identical_scores_and_refuses_other_models(cache, 
     assert {"test/fpr95", "test/auc", "val/fpr95_best", "params", "train_seconds"} <= set(metrics)
     for name in ("best.ckpt", "last.ckpt"):
         assert (tmp_path / "checkpoints" / name).is_file()
-    assert torch.load(tmp_path / "checkpoints" / "last.ckpt", weights_only=False)["global_step"] == 4  # newest
     assert json.loads((tmp_path / "metrics.json").read_text())["params"] == metrics["params"]
     assert (tmp_path / "roc.png").is_file() and "test FPR95" in (tmp_path / "report.md").read_text()
     a = load_module(tmp_path / "checkpoints" / "last.ckpt")
@@ -125,6 +125,47 @@ def test_checkpoint_reloads_to_identical_scores_and_refuses_other_models(cache, 
         check_resume(tmp_path / "checkpoints" / "last.ckpt", other)
     with pytest.raises(DataError, match="checkpoint not found"):
         load_module(tmp_path / "nope.ckpt")
+
+
+class _Worsening(L.LightningModule):
+    """Its `val/fpr95` grows at every validation: the first one stays the best."""
+
+    def __init__(self):
+        super().__init__()
+        self.w = torch.nn.Linear(1, 1)
+
+    def training_step(self, batch, batch_idx):
+        return self.w(batch[0]).square().mean()
+
+    def validation_step(self, batch, batch_idx):
+        self.log("val/fpr95", float(self.trainer.global_step))
+
+    def configure_optimizers(self):
+        return torch.optim.SGD(self.parameters(), lr=0.01)
+
+
+def test_last_ckpt_holds_the_newest_weights_when_the_best_is_older(cache, tmp_path):
+    from hydra.utils import instantiate
+
+    cfg = compose_train(cache, tmp_path)
+    callbacks = [instantiate(cfg.callbacks.model_checkpoint), instantiate(cfg.callbacks.last_checkpoint)]
+    data = torch.utils.data.DataLoader(torch.utils.data.TensorDataset(torch.randn(32, 1)), batch_size=4)
+    trainer = L.Trainer(max_steps=6, val_check_interval=2, limit_val_batches=1, callbacks=callbacks, logger=False,
+                        enable_progress_bar=False, enable_model_summary=False)
+    trainer.fit(_Worsening(), data, data)
+    step = {name: torch.load(tmp_path / "checkpoints" / f"{name}.ckpt", weights_only=False)["global_step"]
+            for name in ("best", "last")}
+    assert step == {"best": 2, "last": 6}
+    assert sorted(p.name for p in (tmp_path / "checkpoints").iterdir()) == ["best.ckpt", "last.ckpt"]
+
+
+def test_callbacks_swa_checkpoints_the_average_and_keeps_the_raw_weights(cache, tmp_path):
+    metrics = train(compose_train(cache, tmp_path, *SHORT, "trainer.val_check_interval=4", "callbacks=swa"))
+    checkpoint = torch.load(tmp_path / "checkpoints" / "best.ckpt", weights_only=False)
+    assert checkpoint["global_step"] == 4 and checkpoint["averaging_state"]["n_averaged"] == 2  # steps 3, 4 of 4
+    averaged, raw = checkpoint["state_dict"], checkpoint["current_model_state"]
+    assert averaged.keys() == raw.keys() and any(not torch.equal(averaged[k], raw[k]) for k in averaged)
+    assert np.isfinite(metrics["test/fpr95"])
 
 
 def test_unknown_backbone_names_the_options(cache, tmp_path):
