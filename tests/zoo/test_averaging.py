@@ -32,10 +32,13 @@ class Line(L.LightningModule):
 
 
 class Record(Callback):
-    """The raw weights after each optimizer step."""
+    """The weights a fit starts from, and the raw weights after each optimizer step."""
 
     def __init__(self):
-        self.weights = []
+        self.start, self.weights = None, []
+
+    def on_train_start(self, trainer, module):
+        self.start = module.w.weight.item()
 
     def on_train_batch_end(self, trainer, module, *args):
         self.weights.append(module.w.weight.item())
@@ -75,13 +78,11 @@ def test_resuming_carries_the_average_on_from_the_raw_weights(tmp_path):
     data, first, record = _data(), Record(), Record()
     _trainer(tmp_path, 6, WeightAverage(share=0.5), first).fit(Line(), data, data)  # steps 4..6 averaged
     checkpoint = tmp_path / "checkpoints" / "epoch=0-step=6.ckpt"
-    module, start = Line(), []
+    module = Line()
     resumed = _trainer(tmp_path / "b", 8, WeightAverage(share=0.5), record)  # of 8 steps: 5..8 averaged
-    resumed.callbacks.append(type("Start", (Callback,), {"on_train_start": lambda self, t, m: start.append(
-        m.w.weight.item())})())
     resumed.fit(module, data, data, ckpt_path=checkpoint, weights_only=False)
     raw = torch.tensor(first.weights + record.weights)
-    assert len(raw) == 8 and start == [pytest.approx(raw[5].item())]  # training went on from the raw step 6
+    assert len(raw) == 8 and record.start == pytest.approx(raw[5].item())  # training went on from the raw step 6
     assert module.w.weight.item() == pytest.approx(raw[3:].mean().item())  # the first run's 4..6 kept, + 7, 8
 
 
