@@ -65,9 +65,9 @@ class PatchParams:
             scales = () if isinstance(self.scales, str) else tuple(float(s) for s in self.scales)  # a list too
         except (TypeError, ValueError):
             scales = ()
-        if not scales or not all(s > 0 for s in scales):
+        if not scales or not all(s > 0 for s in scales) or len(set(scales)) < len(scales):
             shown = list(self.scales) if isinstance(self.scales, (list, tuple)) else self.scales
-            raise DataError(f"data.patch.scales={shown}: give one or more cube edges as multiples of "
+            raise DataError(f"data.patch.scales={shown}: give one or more distinct cube edges as multiples of "
                             "cube_size, each > 0 (e.g. [1.0, 1.5])")
         object.__setattr__(self, "scales", scales)
         if self.resolution < 2:

@@ -12,7 +12,6 @@ from __future__ import annotations
 import hashlib
 import warnings
 from contextlib import nullcontext
-from dataclasses import fields
 from pathlib import Path
 
 import numpy as np
@@ -21,6 +20,7 @@ import torch
 from datamodules.errors import DataError
 from datamodules.extraction import EXTRACTION_VERSION
 from datamodules.keypoints import KeypointParams
+from datamodules.params import config_params
 from datamodules.patches import PatchExtractor, PatchParams, decode
 from zoo.api import Descriptor
 from zoo.checkpoints import default_data_info, load_module, resolve_checkpoint
@@ -59,11 +59,7 @@ class LearnedDescriptor(Descriptor):
         self.data = data
         self.patch = PatchParams(**data["patch"])
         self.sampling_patch = self.patch
-        names = [f.name for f in fields(KeypointParams)]
-        unknown = set(keypoints or {}) - set(names)
-        if unknown:
-            raise DataError(f"keypoints: unknown {sorted(unknown)}; choose from {', '.join(names)}")
-        self.keypoint_params = KeypointParams(**{**data["keypoints"], **(keypoints or {})})
+        self.keypoint_params = config_params(KeypointParams, {**data["keypoints"], **(keypoints or {})}, "keypoints")
         self.channels = tuple(data["channels"])
         self.name, self.size, self.identity = module.name, module.descriptor_size, identity
         if isinstance(module.head, MetricHead):

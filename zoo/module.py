@@ -10,8 +10,6 @@ never built from a checkpoint that is only loaded.
 """
 from __future__ import annotations
 
-import inspect
-
 import lightning as L
 import numpy as np
 import torch
@@ -27,23 +25,10 @@ from datamodules.patches import CHANNELS, PatchParams, channel_names
 from zoo.metrics import FPR95
 from zoo.mining import MiningParams, hard_negative_loss
 from zoo.plots import patch_pairs_figure, roc_figure
-from zoo.registry import BACKBONES, HEADS, Registry
+from zoo.registry import BACKBONES, HEADS
 
 OPTIM_CLASSES = {"optimizer": (torch.optim, torch.optim.Optimizer),
                  "scheduler": (torch.optim.lr_scheduler, torch.optim.lr_scheduler.LRScheduler)}
-
-
-def build(registry: Registry, config: dict, key: str, **kwargs) -> nn.Module:
-    """The registry entry named by `config["name"]`, called with the config's other keys and `kwargs`."""
-    if not isinstance(config, dict) or not isinstance(config.get("name"), str):
-        raise DataError(f"{key}: expected a mapping with a `name` (one of {', '.join(registry.names())})")
-    cls = registry.get(config["name"], key)
-    params = {k: v for k, v in config.items() if k != "name"}
-    try:
-        inspect.signature(cls).bind(**params, **kwargs)
-    except TypeError as err:
-        raise DataError(f"{key} {config['name']!r}: {err}; see conf/{key}/{config['name']}.yaml") from None
-    return cls(**params, **kwargs)
 
 
 def _targets(value) -> list[str]:
@@ -82,9 +67,10 @@ class DescriptorModule(L.LightningModule):
         check_optim_target(scheduler, "scheduler")
         self.save_hyperparameters()
         self.mining = config_params(MiningParams, mining or {}, "mining")
-        self.backbone = build(BACKBONES, backbone, "backbone", in_channels=in_channels)
+        scales = max(1, in_channels // len(channels or CHANNELS))  # the patch's scales (patches.py: scale-major)
+        self.backbone = BACKBONES.build(backbone, "backbone", {"scales": scales}, in_channels=in_channels)
         trunk_size, descriptor_size = self.backbone.shapes()
-        self.head = build(HEADS, head, "head", descriptor_size=descriptor_size, trunk_size=trunk_size)
+        self.head = HEADS.build(head, "head", descriptor_size=descriptor_size, trunk_size=trunk_size)
         if not self.head.uses_last_conv:  # replaced by the head's layers: no unused weights (DDP needs all used)
             self.backbone.last = nn.Identity()
         self.val_fpr95, self.test_fpr95 = FPR95(), FPR95()

@@ -10,6 +10,7 @@ backbone, head or handcrafted method is one file (plus one yaml in `conf/`).
 from __future__ import annotations
 
 import importlib
+import inspect
 import pkgutil
 from collections.abc import Callable
 from typing import Any
@@ -49,6 +50,22 @@ class Registry:
         if name not in self._entries:
             raise DataError(f"{key or self.kind}: unknown {self.kind} {name!r}; choose from {', '.join(self.names())}")
         return self._entries[name]
+
+    def build(self, config: dict, key: str, optional: dict | None = None, **kwargs) -> Any:
+        """The entry named by `config["name"]`, called with the config's other keys, `kwargs`, and those
+        of `optional` that its signature names; a config without a name or with arguments the entry does
+        not take is a `DataError` naming `key`."""
+        if not isinstance(config, dict) or not isinstance(config.get("name"), str):
+            raise DataError(f"{key}: expected a mapping with a `name` (one of {', '.join(self.names())})")
+        entry = self.get(config["name"], key)
+        params = {k: v for k, v in config.items() if k != "name"}
+        signature = inspect.signature(entry)
+        kwargs |= {k: v for k, v in (optional or {}).items() if k in signature.parameters}
+        try:
+            signature.bind(**params, **kwargs)
+        except TypeError as err:
+            raise DataError(f"{key} {config['name']!r}: {err}; see conf/{self.kind}/{config['name']}.yaml") from None
+        return entry(**params, **kwargs)
 
     def info(self, name: str) -> dict:
         self.get(name)

@@ -63,9 +63,9 @@ def test_sampled_keypoints_are_the_data_pipelines(run, scans):
     np.testing.assert_array_equal(d.describe(scan).keypoints, scan.points[expected].astype(np.float64))
 
 
-@pytest.mark.parametrize("scales", [[1.0], [1.0, 1.5]])
-def test_describe_equals_the_training_modules_embedding_of_the_same_patches(scans, scales):
-    d = untrained("resnet8", "metric", scales=scales)
+@pytest.mark.parametrize("backbone,scales", [("resnet8", [1.0]), ("resnet8", [1.0, 1.5]), ("towers", [1.0, 1.5])])
+def test_describe_equals_the_training_modules_embedding_of_the_same_patches(scans, backbone, scales):
+    d = untrained(backbone, "metric", scales=scales)
     scan = scans[0]
     keys = scan.points[::2000].astype(np.float64)
     codes = PatchExtractor(scan.points, scan.intensity, PatchParams(scales=tuple(scales))).patches(keys)[0]
@@ -147,6 +147,12 @@ def test_bad_input_gives_one_clear_message(scans):
         d.match(other, other)
     with pytest.raises(DataError, match="handcrafted: unknown handcrafted 'sift'; choose from 3dsc, fpfh, shot"):
         Descriptor.handcrafted("sift")
+    for make in (lambda **kw: Descriptor.handcrafted("fpfh", **kw),
+                 lambda **kw: LearnedDescriptor(untrained("densenet", "metric").module, "untrained", **kw)):
+        with pytest.raises(DataError, match="keypoints.bogus: unknown key; choose from radius, min_points"):
+            make(keypoints={"bogus": 1})
+        with pytest.raises(DataError, match="keypoints.min_points: Value 'many'"):
+            make(keypoints={"min_points": "many"})
 
 
 def test_empty_keypoint_sets_give_empty_features_and_matches(scans):
@@ -212,7 +218,7 @@ def test_match_scores_are_the_scores_of_the_matched_rows(run, scans):
     assert len(m) == len(fa)
     # match runs in the descriptor's precision (bf16 here where the CPU has it), score in fp32
     np.testing.assert_allclose(m.scores, d.score(fa.descriptors[m.a], fb.descriptors[m.b]), atol=0.1 * np.abs(m.scores).max())
-    with pytest.raises(DataError, match=r"keypoints: unknown \['radiu'\]"):
+    with pytest.raises(DataError, match="keypoints.radiu: unknown key"):
         Descriptor.load(run, keypoints={"radiu": 0.5})
     assert len(Descriptor.load(run, keypoints={"radius": 0.75}).describe(scans[0])) > len(fa)
 

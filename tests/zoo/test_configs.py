@@ -1,12 +1,17 @@
-"""The Hydra configs: defaults-list order, and every experiment's values arriving in the composed config."""
+"""The Hydra configs: defaults-list order, every experiment's values arriving in the composed config, and
+every backbone and head config building its model."""
 from dataclasses import asdict
 
 import pytest
+import torch
 from hydra import compose, initialize_config_dir
+from hydra.utils import instantiate
 from omegaconf import OmegaConf
 
 from tests.conftest import REPO
 from zoo.mining import MiningParams
+from zoo.registry import BACKBONES, HEADS
+from zoo.train import build_module
 
 CONF = REPO / "conf"
 EXPERIMENTS = sorted(p.stem for p in (CONF / "experiment").glob("*.yaml"))
@@ -65,3 +70,15 @@ def test_the_slurm_launcher_asks_for_the_trainers_nodes_and_devices():
     assert (launcher.nodes, launcher.tasks_per_node, launcher.gpus_per_node, launcher.partition) == (3, 4, 4, "gpu")
     local = _compose("train", "hydra/launcher=submitit_local").hydra.launcher
     assert local._target_.endswith("LocalLauncher") and local.tasks_per_node == 1
+
+
+@pytest.mark.parametrize("head", sorted(p.stem for p in (CONF / "head").glob("*.yaml")))
+@pytest.mark.parametrize("backbone", sorted(p.stem for p in (CONF / "backbone").glob("*.yaml")))
+def test_every_backbone_and_head_config_builds_its_model(backbone, head):
+    scales = "[1,1.5]" if backbone == "towers" else "[1]"  # towers: one per scale, two or more
+    cfg = _compose("train", f"backbone={backbone}", f"head={head}", f"data.patch.scales={scales}")
+    dm = instantiate(cfg.data)
+    module = build_module(cfg, dm.in_channels, list(dm.channels))
+    assert BACKBONES.name_of(type(module.backbone)) == backbone and HEADS.name_of(type(module.head)) == head
+    patches = torch.rand(2, dm.in_channels, 64, 64)
+    assert module.eval().embed(patches).shape == (2, module.descriptor_size)

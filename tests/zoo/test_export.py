@@ -23,12 +23,14 @@ def test_exported_equals_eager(backbone, head, fmt, tmp_path):
         pytest.importorskip("onnxscript", reason="ONNX export needs the extra: pip install '.[export]'")
         pytest.importorskip("onnxruntime", reason="checking ONNX needs the extra: pip install '.[export]'")
     torch.manual_seed(0)
-    module = DescriptorModule({"name": backbone}, {"name": head}, data=DATA)
+    scales = [1.0, 1.5] if backbone == "towers" else [1.0]  # towers: one per scale, two or more
+    data = {**DATA, "patch": {**DATA["patch"], "scales": scales}}
+    module = DescriptorModule({"name": backbone}, {"name": head}, 2 * len(scales), data=data)
     errors = export(module, fmt, tmp_path)
     assert set(errors) == ({"embedder", "scorer"} if head == "metric" else {"embedder"})
     assert all(e <= 1e-4 for e in errors.values()), errors
     card = json.loads((tmp_path / "descriptor.json").read_text())
-    assert card["patch"] == {**DATA["patch"], "scales": [1.0]} and card["descriptor_size"] == module.descriptor_size
+    assert card["patch"] == data["patch"] and card["descriptor_size"] == module.descriptor_size
 
 
 def test_a_patch_of_two_scales_exports_with_four_input_channels(tmp_path):

@@ -9,13 +9,14 @@ from zoo.inference import CompiledGraph, inference_graph
 from zoo.learned import LearnedDescriptor
 from zoo.module import DescriptorModule
 
-MODELS = [(b, h) for b in ("densenet", "matchnet", "resnet8") for h in ("metric", "hinge")]
+MODELS = [(b, h) for b in ("densenet", "matchnet", "resnet8", "towers") for h in ("metric", "hinge")]
 
 
 def trained_like(backbone: str, head: str) -> DescriptorModule:
     """A model whose BatchNorms hold non-trivial statistics and affine weights, as after training."""
     torch.manual_seed(0)
-    module = DescriptorModule({"name": backbone}, {"name": head}, data=default_data_info())
+    in_channels = 4 if backbone == "towers" else 2  # towers: one per scale, two scales
+    module = DescriptorModule({"name": backbone}, {"name": head}, in_channels, data=default_data_info())
     for bn in (m for m in module.modules() if isinstance(m, nn.BatchNorm2d)):
         bn.running_mean.uniform_(-0.5, 0.5)
         bn.running_var.uniform_(0.5, 2.0)
@@ -24,8 +25,8 @@ def trained_like(backbone: str, head: str) -> DescriptorModule:
     return module.eval()
 
 
-def patches(n: int = 16) -> torch.Tensor:
-    x = torch.rand(n, 2, 64, 64)
+def patches(n: int = 16, channels: int = 2) -> torch.Tensor:
+    x = torch.rand(n, channels, 64, 64)
     x[x < 0.7] = -1.0  # mostly empty voxels, like real patches
     return x
 
@@ -33,14 +34,14 @@ def patches(n: int = 16) -> torch.Tensor:
 @pytest.mark.parametrize("backbone,head", MODELS)
 def test_the_inference_graph_gives_the_training_modules_descriptors(backbone, head):
     module = trained_like(backbone, head)
-    x = patches()
+    x = patches(channels=module.hparams.in_channels)
     with torch.no_grad():
         reference = module.embed(x)
         fp32 = inference_graph(module)(x.contiguous(memory_format=torch.channels_last))
         bf16 = inference_graph(module, torch.bfloat16)(x.to(torch.bfloat16)).float()
     norms = [sum(isinstance(m, nn.BatchNorm2d) for m in net.modules()) for net in (module, inference_graph(module))]
-    if backbone == "densenet":  # its stem's BatchNorms follow convolutions: folded
-        assert norms[1] == norms[0] - 2
+    if backbone in ("densenet", "towers"):  # the DenseNet stem's BatchNorms follow convolutions: folded
+        assert norms[1] == norms[0] - 2 * (2 if backbone == "towers" else 1)
     torch.testing.assert_close(fp32, reference, atol=1e-4, rtol=1e-4)
     scale = reference.abs().max().item()
     assert (bf16 - reference).abs().max().item() < 0.05 * scale  # bf16: 8 bits of mantissa

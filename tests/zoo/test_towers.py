@@ -1,0 +1,56 @@
+"""The towers backbone: one backbone per channel group (scale), features side by side."""
+import re
+
+import pytest
+import torch
+
+from datamodules.errors import DataError
+from zoo.backbones.densenet import DenseNet
+from zoo.backbones.towers import Towers
+from zoo.module import DescriptorModule
+
+
+def test_each_tower_sees_only_its_scale_and_is_the_plain_backbone():
+    torch.manual_seed(0)
+    net = Towers(in_channels=4, scales=2).eval()
+    x = torch.rand(3, 4, 64, 64)
+    out = net(x)
+    assert out.shape == (3, 512)
+    for i in range(2):  # tower i, as a DenseNet of its own, on the scale's two channels
+        alone = DenseNet(in_channels=2).eval()
+        alone.trunk.load_state_dict(net.trunk.parts[i].state_dict())
+        alone.last.load_state_dict(net.last.parts[i].state_dict())
+        torch.testing.assert_close(out[:, 256 * i:256 * (i + 1)], alone(x[:, 2 * i:2 * (i + 1)]))
+    y = x.clone()
+    y[:, 2:] = torch.rand(3, 2, 64, 64)  # another second scale: the first tower's half does not move
+    torch.testing.assert_close(net(y)[:, :256], out[:, :256])
+    assert not torch.allclose(net(y)[:, 256:], out[:, 256:])
+
+
+def test_the_towers_have_their_own_weights_and_both_learn():
+    module = DescriptorModule({"name": "towers", "tower": {"name": "resnet8"}}, {"name": "hinge"}, 4)
+    first, second = module.backbone.trunk.parts
+    assert not any(p is q for p in first.parameters() for q in second.parameters())
+    a, b = torch.rand(2, 4, 64, 64), torch.rand(2, 4, 64, 64)
+    module.head.loss(*module.embed(torch.cat([a, b])).chunk(2), torch.tensor([1, 0])).backward()
+    assert all(p.grad is not None and p.grad.abs().sum() > 0 for p in (*first.parameters(), *second.parameters())
+               if p.dim() > 1)
+
+
+def test_the_model_gives_one_tower_per_scale():
+    module = DescriptorModule({"name": "towers"}, {"name": "metric"}, 6, channels=["depth", "intensity"])
+    assert len(module.backbone.trunk.parts) == 3 and module.descriptor_size == 3 * 256
+    one_channel = DescriptorModule({"name": "towers"}, {"name": "hinge"}, 2, channels=["depth"])
+    assert len(one_channel.backbone.trunk.parts) == 2
+
+
+@pytest.mark.parametrize("backbone,in_channels,message", [
+    ({"name": "towers"}, 2, "backbone=towers: one tower per scale of data.patch.scales, but the patch has 1 scale"),
+    ({"name": "towers", "tower": {"name": "towers"}}, 4, "backbone.tower.name=towers"),
+    ({"name": "towers", "tower": {"name": "nope"}}, 4, "backbone.tower: unknown backbone 'nope'"),
+    ({"name": "towers", "tower": {"name": "densenet", "depth": 3}}, 4,
+     "backbone.tower 'densenet': got an unexpected keyword argument 'depth'; see conf/backbone/densenet.yaml"),
+])
+def test_bad_towers_give_one_clear_line(backbone, in_channels, message):
+    with pytest.raises(DataError, match=re.escape(message)):
+        DescriptorModule(backbone, {"name": "metric"}, in_channels)

@@ -1,0 +1,49 @@
+"""One tower per scale: a patch of several scales (`data.patch.scales`) seen by a backbone of its own at
+each cube edge, their features side by side.
+
+A patch of S scales holds S equal channel groups (scale-major: the channels of the first scale, then of the
+second, ...). `Towers` runs each group through its own copy of the `tower` backbone (a backbone config, as
+in `conf/backbone/`) and concatenates the towers' trunk features and descriptors along the channels:
+(B, C, 64, 64) -> (B, S x the tower's descriptor size), tower-major. Where one backbone over all channels
+mixes the scales from its first conv, here each cube edge keeps features of its own up to the head, as the
+single-scale models of an ensemble do, but trained jointly.
+"""
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from datamodules.errors import DataError
+from zoo.backbones.base import Backbone
+from zoo.registry import BACKBONES
+
+
+class PerGroup(nn.Module):
+    """Splits the channels into len(parts) equal groups, one module each; concatenates their outputs."""
+
+    def __init__(self, parts: list[nn.Module]):
+        super().__init__()
+        self.parts = nn.ModuleList(parts)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        groups = x.chunk(len(self.parts), dim=1)  # indexed, not zipped: torch.fx traces it (zoo/inference.py)
+        return torch.cat([part(groups[i]) for i, part in enumerate(self.parts)], dim=1)
+
+
+@BACKBONES.register("towers")
+class Towers(Backbone):
+    """`scales` towers (the model passes the patch's scale count), `trunk` and `last` each a `PerGroup`."""
+
+    def __init__(self, in_channels: int = 4, scales: int = 2, tower: dict | None = None, patch_size: int = 64):
+        super().__init__(in_channels, patch_size)
+        if scales < 2 or in_channels % scales:
+            raise DataError(f"backbone=towers: one tower per scale of data.patch.scales, but the patch has {scales} "
+                            "scale(s); give two or more, e.g. backbone=towers 'data.patch.scales=[1,1.5]', or "
+                            "use a single backbone (backbone=densenet)")
+        tower = {"name": "densenet"} if tower is None else tower
+        if isinstance(tower, dict) and tower.get("name") == "towers":
+            raise DataError("backbone.tower.name=towers: a tower is one backbone; name another one, e.g. densenet")
+        nets = [BACKBONES.build(tower, "backbone.tower", in_channels=in_channels // scales, patch_size=patch_size)
+                for _ in range(scales)]
+        self.trunk = PerGroup([net.trunk for net in nets])
+        self.last = PerGroup([net.last for net in nets])
