@@ -27,7 +27,7 @@ patches:
   grid_factors: [1.0, 1.5, 2.0]
   repeats: 5
 models:
-  backbones: [densenet, matchnet, resnet8]   # zoo.registry.BACKBONES
+  backbones: [densenet, matchnet, resnet8]   # zoo.registry.BACKBONES (of one scale: not towers)
   heads: [metric, hinge]                     # zoo.registry.HEADS
   batch_size: 32
   steps: 10

@@ -1,4 +1,5 @@
-# python -m zoo.train [backbone=densenet|matchnet|resnet8|towers] [head=metric|hinge] [data=...] [experiment=paper]
+# python -m zoo.train [backbone=densenet|matchnet|resnet8] [head=metric|hinge] [data=...] [experiment=paper]
+# (backbone=towers needs two or more scales: backbone=towers 'data.patch.scales=[1,1.5]')
 # The default trains quickly on a laptop CPU (3000 steps, conf/trainer/cpu.yaml); experiment=paper uses the
 # paper's schedule.
 # _self_ first, experiment last: an experiment overrides everything here and in the groups.

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import hashlib
 import warnings
+from collections.abc import Mapping
 from contextlib import nullcontext
 from pathlib import Path
 
@@ -35,10 +36,11 @@ class LearnedDescriptor(Descriptor):
     """A trained `DescriptorModule` with the patch definition and sampling its checkpoint records."""
 
     def __init__(self, module: DescriptorModule, identity: str, device: str | None = None, batch: int | None = None,
-                 precision: str | None = None, keypoints: dict | None = None, compile: bool = False):
+                 precision: str | None = None, keypoints: KeypointParams | dict | None = None,
+                 compile: bool = False):
         """`precision`: 'bf16' or 'fp32'; default bf16 on CPUs with bfloat16 units and on GPUs.
         `batch`: patches per network call (default 64 on a CPU, 1024 on a GPU).
-        `keypoints`: fields of the recorded keypoint sampling to override.
+        `keypoints`: fields of the recorded keypoint sampling to override (or a whole `KeypointParams`).
         `compile`: run the inference graph through `torch.compile` (a few seconds once, then faster)."""
         self.device = torch.device(device or ("cuda" if torch.cuda.is_available() else "cpu"))
         self.module = module.eval().to(self.device)
@@ -59,7 +61,12 @@ class LearnedDescriptor(Descriptor):
         self.data = data
         self.patch = PatchParams(**data["patch"])
         self.sampling_patch = self.patch
-        self.keypoint_params = config_params(KeypointParams, {**data["keypoints"], **(keypoints or {})}, "keypoints")
+        if isinstance(keypoints, KeypointParams):
+            self.keypoint_params = keypoints
+        elif keypoints is None or isinstance(keypoints, Mapping):
+            self.keypoint_params = config_params(KeypointParams, {**data["keypoints"], **(keypoints or {})}, "keypoints")
+        else:
+            raise DataError(f"keypoints={keypoints!r}: give a mapping of fields to override (e.g. {{'radius': 0.5}})")
         self.channels = tuple(data["channels"])
         self.name, self.size, self.identity = module.name, module.descriptor_size, identity
         if isinstance(module.head, MetricHead):

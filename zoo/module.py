@@ -2,7 +2,8 @@
 of a pair go through the same weights) whose head scores the pair.
 
 It is built from plain config dicts: `backbone` and `head` name a registry entry (`name: densenet`)
-with its keyword arguments; `data` describes the patches it was trained on (what `Descriptor.describe`
+with its keyword arguments (the model adds the input channels and, to a backbone that takes them, the
+patch's scale count; `zoo.registry.Registry.build`); `data` describes the patches it was trained on (what `Descriptor.describe`
 needs); `mining` sets the in-batch hard negatives of training (`zoo.mining`). All are saved as
 hyper-parameters, so a checkpoint rebuilds its model from names alone. The optimizer and scheduler are
 `torch.optim` classes named exactly (`torch.optim.Adam`), checked before Hydra instantiates them; they are
@@ -67,7 +68,10 @@ class DescriptorModule(L.LightningModule):
         check_optim_target(scheduler, "scheduler")
         self.save_hyperparameters()
         self.mining = config_params(MiningParams, mining or {}, "mining")
-        scales = max(1, in_channels // len(channels or CHANNELS))  # the patch's scales (patches.py: scale-major)
+        if data and "patch" in data:  # the patch's scales, for a backbone that takes them (towers)
+            scales = len(PatchParams(**data["patch"]).scales)
+        else:  # channels are scale-major (datamodules/patches.py)
+            scales = max(1, in_channels // len(channels or CHANNELS))
         self.backbone = BACKBONES.build(backbone, "backbone", {"scales": scales}, in_channels=in_channels)
         trunk_size, descriptor_size = self.backbone.shapes()
         self.head = HEADS.build(head, "head", descriptor_size=descriptor_size, trunk_size=trunk_size)

@@ -60,7 +60,10 @@ class Registry:
         entry = self.get(config["name"], key)
         params = {k: v for k, v in config.items() if k != "name"}
         signature = inspect.signature(entry)
-        kwargs |= {k: v for k, v in (optional or {}).items() if k in signature.parameters}
+        kwargs = {k: v for k, v in (optional or {}).items() if k in signature.parameters} | kwargs
+        clash = sorted(set(params) & set(kwargs))
+        if clash:
+            raise DataError(f"{key}.{clash[0]}: set by the model from the data (channels, patch scales); remove it")
         try:
             signature.bind(**params, **kwargs)
         except TypeError as err:

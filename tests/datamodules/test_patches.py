@@ -145,7 +145,12 @@ def test_decode_keeps_the_selected_channels_of_every_scale():
 
 
 @pytest.mark.parametrize("bad", [{"cube_size": 0.0}, {"cube_size": -1.0}, {"frame": "world"}, {"scales": ()},
-                                 {"scales": (1.0, 0.0)}, {"scales": (1, 1.0)}, {"scales": ([1.0],)}, {"scales": 5}])
+                                 {"scales": (1.0, 0.0)}, {"scales": ([1.0],)}, {"scales": 5}])
 def test_bad_patch_config(bad):
     with pytest.raises(DataError, match="data.patch"):
         PatchParams(**bad)
+
+
+def test_a_repeated_scale_is_refused():
+    with pytest.raises(DataError, match=r"data.patch.scales=\[1, 1.0\]: give one or more distinct cube edges"):
+        PatchParams(scales=(1, 1.0))

@@ -153,6 +153,8 @@ def test_bad_input_gives_one_clear_message(scans):
             make(keypoints={"bogus": 1})
         with pytest.raises(DataError, match="keypoints.min_points: Value 'many'"):
             make(keypoints={"min_points": "many"})
+    with pytest.raises(DataError, match=r"keypoints=0.5: give a mapping of fields to override"):
+        LearnedDescriptor(untrained("densenet", "metric").module, "untrained", keypoints=0.5)
 
 
 def test_empty_keypoint_sets_give_empty_features_and_matches(scans):

@@ -15,8 +15,10 @@ MODELS = [(b, h) for b in ("densenet", "matchnet", "resnet8", "towers") for h in
 def trained_like(backbone: str, head: str) -> DescriptorModule:
     """A model whose BatchNorms hold non-trivial statistics and affine weights, as after training."""
     torch.manual_seed(0)
-    in_channels = 4 if backbone == "towers" else 2  # towers: one per scale, two scales
-    module = DescriptorModule({"name": backbone}, {"name": head}, in_channels, data=default_data_info())
+    data = default_data_info()
+    if backbone == "towers":  # one per scale: two scales
+        data["patch"] = {**data["patch"], "scales": [1.0, 1.5]}
+    module = DescriptorModule({"name": backbone}, {"name": head}, 2 * len(data["patch"].get("scales", [1])), data=data)
     for bn in (m for m in module.modules() if isinstance(m, nn.BatchNorm2d)):
         bn.running_mean.uniform_(-0.5, 0.5)
         bn.running_var.uniform_(0.5, 2.0)

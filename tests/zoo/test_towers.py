@@ -42,10 +42,14 @@ def test_the_model_gives_one_tower_per_scale():
     assert len(module.backbone.trunk.parts) == 3 and module.descriptor_size == 3 * 256
     one_channel = DescriptorModule({"name": "towers"}, {"name": "hinge"}, 2, channels=["depth"])
     assert len(one_channel.backbone.trunk.parts) == 2
+    data = {"channels": ["depth"], "patch": {"scales": [1.0, 1.5, 2.0]}}  # a checkpoint's record wins
+    assert len(DescriptorModule({"name": "towers"}, {"name": "metric"}, 3, data=data).backbone.trunk.parts) == 3
 
 
 @pytest.mark.parametrize("backbone,in_channels,message", [
     ({"name": "towers"}, 2, "backbone=towers: one tower per scale of data.patch.scales, but the patch has 1 scale"),
+    ({"name": "towers", "scales": 3}, 4, "backbone.scales: set by the model from the data"),
+    ({"name": "towers", "tower": {"name": "densenet", "in_channels": 3}}, 4, "backbone.tower.in_channels: set by"),
     ({"name": "towers", "tower": {"name": "towers"}}, 4, "backbone.tower.name=towers"),
     ({"name": "towers", "tower": {"name": "nope"}}, 4, "backbone.tower: unknown backbone 'nope'"),
     ({"name": "towers", "tower": {"name": "densenet", "depth": 3}}, 4,
@@ -54,3 +58,8 @@ def test_the_model_gives_one_tower_per_scale():
 def test_bad_towers_give_one_clear_line(backbone, in_channels, message):
     with pytest.raises(DataError, match=re.escape(message)):
         DescriptorModule(backbone, {"name": "metric"}, in_channels)
+
+
+def test_channels_that_do_not_split_into_the_scales_are_refused():
+    with pytest.raises(DataError, match="5 input channels do not split into 2 scales"):
+        Towers(in_channels=5, scales=2)

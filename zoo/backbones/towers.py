@@ -36,10 +36,12 @@ class Towers(Backbone):
 
     def __init__(self, in_channels: int = 4, scales: int = 2, tower: dict | None = None, patch_size: int = 64):
         super().__init__(in_channels, patch_size)
-        if scales < 2 or in_channels % scales:
+        if scales < 2:
             raise DataError(f"backbone=towers: one tower per scale of data.patch.scales, but the patch has {scales} "
-                            "scale(s); give two or more, e.g. backbone=towers 'data.patch.scales=[1,1.5]', or "
-                            "use a single backbone (backbone=densenet)")
+                            "scale; give two or more, e.g. backbone=towers 'data.patch.scales=[1,1.5]', or use a "
+                            "single backbone (backbone=densenet)")
+        if in_channels % scales:
+            raise DataError(f"backbone=towers: {in_channels} input channels do not split into {scales} scales")
         tower = {"name": "densenet"} if tower is None else tower
         if isinstance(tower, dict) and tower.get("name") == "towers":
             raise DataError("backbone.tower.name=towers: a tower is one backbone; name another one, e.g. densenet")
