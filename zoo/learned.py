@@ -64,7 +64,8 @@ class LearnedDescriptor(Descriptor):
         if isinstance(keypoints, KeypointParams):
             self.keypoint_params = keypoints
         elif keypoints is None or isinstance(keypoints, Mapping):
-            self.keypoint_params = config_params(KeypointParams, {**data["keypoints"], **(keypoints or {})}, "keypoints")
+            overrides = {**data["keypoints"], **(keypoints or {})}
+            self.keypoint_params = config_params(KeypointParams, overrides, "keypoints")
         else:
             raise DataError(f"keypoints={keypoints!r}: give a mapping of fields to override (e.g. {{'radius': 0.5}})")
         self.channels = tuple(data["channels"])

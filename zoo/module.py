@@ -3,11 +3,11 @@ of a pair go through the same weights) whose head scores the pair.
 
 It is built from plain config dicts: `backbone` and `head` name a registry entry (`name: densenet`)
 with its keyword arguments (the model adds the input channels and, to a backbone that takes them, the
-patch's scale count; `zoo.registry.Registry.build`); `data` describes the patches it was trained on (what `Descriptor.describe`
-needs); `mining` sets the in-batch hard negatives of training (`zoo.mining`). All are saved as
-hyper-parameters, so a checkpoint rebuilds its model from names alone. The optimizer and scheduler are
-`torch.optim` classes named exactly (`torch.optim.Adam`), checked before Hydra instantiates them; they are
-never built from a checkpoint that is only loaded.
+patch's scale count: `zoo.registry.Registry.build`); `data` describes the patches it was trained on
+(what `Descriptor.describe` needs); `mining` sets the in-batch hard negatives of training (`zoo.mining`).
+All are saved as hyper-parameters, so a checkpoint rebuilds its model from names alone. The optimizer and
+scheduler are `torch.optim` classes named exactly (`torch.optim.Adam`), checked before Hydra instantiates
+them; they are never built from a checkpoint that is only loaded.
 """
 from __future__ import annotations
 

@@ -63,7 +63,7 @@ class Registry:
         kwargs = {k: v for k, v in (optional or {}).items() if k in signature.parameters} | kwargs
         clash = sorted(set(params) & set(kwargs))
         if clash:
-            raise DataError(f"{key}.{clash[0]}: set by the model from the data (channels, patch scales); remove it")
+            raise DataError(f"{key}.{clash[0]}: set by the model (from the data or the backbone); remove it")
         try:
             signature.bind(**params, **kwargs)
         except TypeError as err:

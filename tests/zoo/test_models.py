@@ -93,7 +93,7 @@ def test_nested_targets_are_refused_at_any_depth():
 
 
 @pytest.mark.parametrize("backbone,message", [({"name": "densenet", "bogus": 1}, "unexpected keyword argument 'bogus'"),
-                                              ({"name": "densenet", "in_channels": 2}, "backbone.in_channels: set by the model from the data"),
+                                              ({"name": "densenet", "in_channels": 2}, "backbone.in_channels: set by the model"),
                                               ({"name": ["densenet"]}, "expected a mapping with a `name`")])
 def test_bad_model_arguments_give_one_clear_line(backbone, message):
     with pytest.raises(DataError, match=message):

@@ -48,7 +48,7 @@ def test_the_model_gives_one_tower_per_scale():
 
 @pytest.mark.parametrize("backbone,in_channels,message", [
     ({"name": "towers"}, 2, "backbone=towers: one tower per scale of data.patch.scales, but the patch has 1 scale"),
-    ({"name": "towers", "scales": 3}, 4, "backbone.scales: set by the model from the data"),
+    ({"name": "towers", "scales": 3}, 4, "backbone.scales: set by the model (from the data or the backbone)"),
     ({"name": "towers", "tower": {"name": "densenet", "in_channels": 3}}, 4, "backbone.tower.in_channels: set by"),
     ({"name": "towers", "tower": {"name": "towers"}}, 4, "backbone.tower.name=towers"),
     ({"name": "towers", "tower": {"name": "nope"}}, 4, "backbone.tower: unknown backbone 'nope'"),
