@@ -3,11 +3,13 @@ radius, keeping in each occupied voxel the point nearest the voxel centre. Keypo
 holds fewer than `min_points` scan points are dropped (as in the authors' code)."""
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
 
 from datamodules.errors import DataError
+from datamodules.params import config_params
 from datamodules.patches import PatchExtractor, PatchParams
 
 
@@ -23,6 +25,16 @@ class KeypointParams:
             raise DataError(f"data.keypoints.radius={self.radius}: the sampling radius must be > 0 (m)")
         if self.min_points < 0:
             raise DataError(f"data.keypoints.min_points={self.min_points}: must be >= 0")
+
+
+def keypoint_params(keypoints: KeypointParams | Mapping | None, recorded: Mapping | None = None) -> KeypointParams:
+    """The sampling a descriptor's `describe(scan)` uses: `keypoints` if it is a whole `KeypointParams`, else
+    the `recorded` fields (defaults where absent) with the fields of `keypoints` on top."""
+    if isinstance(keypoints, KeypointParams):
+        return keypoints
+    if keypoints is not None and not isinstance(keypoints, Mapping):
+        raise DataError(f"keypoints={keypoints!r}: give a mapping of fields to override (e.g. {{'radius': 0.5}})")
+    return config_params(KeypointParams, {**(recorded or {}), **(keypoints or {})}, "keypoints")
 
 
 def uniform_sample(points: np.ndarray, radius: float) -> np.ndarray:

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import hashlib
 import warnings
-from collections.abc import Mapping
 from contextlib import nullcontext
 from pathlib import Path
 
@@ -20,8 +19,7 @@ import torch
 
 from datamodules.errors import DataError
 from datamodules.extraction import EXTRACTION_VERSION
-from datamodules.keypoints import KeypointParams
-from datamodules.params import config_params
+from datamodules.keypoints import KeypointParams, keypoint_params
 from datamodules.patches import PatchExtractor, PatchParams, decode
 from zoo.api import Descriptor
 from zoo.checkpoints import default_data_info, load_module, resolve_checkpoint
@@ -61,13 +59,7 @@ class LearnedDescriptor(Descriptor):
         self.data = data
         self.patch = PatchParams(**data["patch"])
         self.sampling_patch = self.patch
-        if isinstance(keypoints, KeypointParams):
-            self.keypoint_params = keypoints
-        elif keypoints is None or isinstance(keypoints, Mapping):
-            overrides = {**data["keypoints"], **(keypoints or {})}
-            self.keypoint_params = config_params(KeypointParams, overrides, "keypoints")
-        else:
-            raise DataError(f"keypoints={keypoints!r}: give a mapping of fields to override (e.g. {{'radius': 0.5}})")
+        self.keypoint_params = keypoint_params(keypoints, data["keypoints"])
         self.channels = tuple(data["channels"])
         self.name, self.size, self.identity = module.name, module.descriptor_size, identity
         if isinstance(module.head, MetricHead):

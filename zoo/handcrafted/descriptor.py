@@ -6,8 +6,7 @@ import numpy as np
 import torch
 
 from datamodules.errors import DataError
-from datamodules.keypoints import KeypointParams
-from datamodules.params import config_params
+from datamodules.keypoints import KeypointParams, keypoint_params
 from datamodules.patches import PatchParams
 from zoo.api import Descriptor
 from zoo.matching import Pairwise, euclidean
@@ -27,8 +26,7 @@ class HandcraftedDescriptor(Descriptor):
         self.size = HANDCRAFTED.info(method)["size"]
         self.name = method.upper()
         self.identity = f"{self.name}(radius={self.radius:g})"
-        self.keypoint_params = (keypoints if isinstance(keypoints, KeypointParams)
-                                else config_params(KeypointParams, keypoints or {}, "keypoints"))
+        self.keypoint_params = keypoint_params(keypoints)
         self.sampling_patch = PatchParams(cube_size=self.radius)
 
     def _describe(self, points: np.ndarray, intensity: np.ndarray, keypoints: np.ndarray) -> np.ndarray:
