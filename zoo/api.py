@@ -134,6 +134,11 @@ class Descriptor(ABC):
         data does (uniform sampling, `min_points` in the cube)."""
         points, intensity = scan_arrays(scan)
         keys = self.sample(points, intensity) if keypoints is None else check_keypoints(keypoints)
+        if keypoints is None and not len(keys):
+            kp = self.keypoint_params
+            warnings.warn(f"describe: no keypoint of this {len(points)}-point scan has min_points={kp.min_points} "
+                          f"points in its {self.sampling_patch.cube_size} m cube; pass keypoints= or sample "
+                          "more sparsely, e.g. keypoints={'min_points': 20} when loading", stacklevel=2)
         descriptors = self._describe(points, intensity, keys) if len(keys) else np.zeros((0, self.size), np.float32)
         return Features(keys, np.asarray(descriptors, np.float32), self.identity, self.patch)
 

@@ -19,11 +19,11 @@ MODEL_KEYS = ("backbone", "head", "in_channels", "channels", "data")  # what loa
 
 
 def resolve_checkpoint(path: str | Path) -> Path:
-    """A `.ckpt` file, a run directory (its `checkpoints/best.ckpt`) or a multirun directory holding
-    exactly one run."""
+    """A `.ckpt` file, a run directory (its `checkpoints/best.ckpt`), a run's `checkpoints/` directory or a
+    multirun directory holding exactly one run."""
     path = Path(path)
     if path.is_dir():
-        found = sorted(path.rglob("checkpoints/best.ckpt"))
+        found = [path / "best.ckpt"] if (path / "best.ckpt").is_file() else sorted(path.rglob("checkpoints/best.ckpt"))
         if len(found) != 1:
             runs = f"{len(found)} runs" if found else "no checkpoints/best.ckpt"
             raise DataError(f"{path}: {runs} below this directory; give one run directory or a .ckpt file")

@@ -1,7 +1,7 @@
 """`python -m zoo.export ckpt=RUN format=torchscript|onnx out=DIR`: a trained descriptor for C++ and
 other runtimes.
 
-Writes `embedder.pt|onnx` (decoded patches (B, C, R, R) float32 -> descriptors (B, D)), for the metric
+Writes `embedder.pt|onnx` (decoded patches (B, C, R, R) float32 -> descriptors (B, D)), for a metric
 head also `scorer.pt|onnx` (two descriptor batches (B, D) -> scores (B,), the logit difference), both
 with a dynamic batch size, and `descriptor.json`: the patch definition, channels, keypoint sampling and
 patch encoding a caller must reproduce. Each exported graph is run against the eager model on random
@@ -25,7 +25,6 @@ from datamodules.errors import DataError
 from datamodules.patches import EMPTY, PatchParams
 from zoo.app import clean_errors, write_outputs
 from zoo.checkpoints import load_module, resolve_checkpoint
-from zoo.heads.metric import MetricHead
 from zoo.inference import Embedder
 from zoo.module import DescriptorModule
 
@@ -44,12 +43,13 @@ class Scorer(nn.Module):
 
 
 def graphs(module: DescriptorModule) -> dict[str, tuple[nn.Module, tuple[torch.Tensor, ...]]]:
-    """The graphs to export with example inputs: the embedder, and the scorer of a metric head."""
+    """The graphs to export with example inputs: the embedder, and the scorer of a head whose score is a
+    network (metric)."""
     module = module.float().eval().to(memory_format=torch.contiguous_format)
     c, d = module.hparams.in_channels, module.descriptor_size
     size = module.backbone.patch_size
     out = {"embedder": (Embedder(module).eval(), (torch.rand(4, c, size, size),))}
-    if isinstance(module.head, MetricHead):
+    if module.head.learned_score:
         out["scorer"] = (Scorer(module).eval(), (torch.randn(4, d), torch.randn(4, d)))
     return out
 

@@ -23,7 +23,6 @@ from datamodules.keypoints import KeypointParams, keypoint_params
 from datamodules.patches import PatchExtractor, PatchParams, decode
 from zoo.api import Descriptor
 from zoo.checkpoints import default_data_info, load_module, resolve_checkpoint
-from zoo.heads.metric import MetricHead
 from zoo.inference import CPU_BATCH, GPU_BATCH, CompiledGraph, inference_graph
 from zoo.matching import Pairwise
 from zoo.module import DescriptorModule
@@ -62,7 +61,7 @@ class LearnedDescriptor(Descriptor):
         self.keypoint_params = keypoint_params(keypoints, data["keypoints"])
         self.channels = tuple(data["channels"])
         self.name, self.size, self.identity = module.name, module.descriptor_size, identity
-        if isinstance(module.head, MetricHead):
+        if module.head.learned_score:
             self.match_block = 64  # 64 x 64 pairs through the head at a time: fastest on a 2-core CPU (zoo.bench api)
 
     @classmethod

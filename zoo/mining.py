@@ -45,9 +45,16 @@ def hardest_negatives(scores: torch.Tensor, anchors: torch.Tensor, candidates: t
 
 def hard_negative_loss(head: Head, anchors: torch.Tensor, candidates: torch.Tensor, anchor_places: torch.Tensor,
                        candidate_places: torch.Tensor, min_distance: float) -> torch.Tensor:
-    """The head's loss on each anchor descriptor paired with its hardest negative among `candidates`. The
-    choice is made without gradients, in blocks of anchors; the loss of the chosen pairs has them. Zero (in
-    the graph) if no anchor has a candidate of another place."""
+    """The head's loss on each anchor descriptor paired with its hardest negative among `candidates`, summed
+    over the head's separately trained parts (`Head.parts`), each choosing its own negatives."""
+    return sum(_hard_negative_loss(part, x, y, anchor_places, candidate_places, min_distance)
+               for (part, x), (_, y) in zip(head.parts(anchors), head.parts(candidates)))
+
+
+def _hard_negative_loss(head: Head, anchors: torch.Tensor, candidates: torch.Tensor, anchor_places: torch.Tensor,
+                        candidate_places: torch.Tensor, min_distance: float) -> torch.Tensor:
+    """One head's hard-negative loss. The choice is made without gradients, in blocks of anchors; the loss
+    of the chosen pairs has them. Zero (in the graph) if no anchor has a candidate of another place."""
     if len(anchors) == 0:
         return anchors.sum() * 0
     block = max(1, BLOCK_PAIRS // max(1, len(candidates)))

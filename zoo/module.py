@@ -2,12 +2,13 @@
 of a pair go through the same weights) whose head scores the pair.
 
 It is built from plain config dicts: `backbone` and `head` name a registry entry (`name: densenet`)
-with its keyword arguments (the model adds the input channels and, to a backbone that takes them, the
-patch's scale count: `zoo.registry.Registry.build`); `data` describes the patches it was trained on
-(what `Descriptor.describe` needs); `mining` sets the in-batch hard negatives of training (`zoo.mining`).
-All are saved as hyper-parameters, so a checkpoint rebuilds its model from names alone. The optimizer and
-scheduler are `torch.optim` classes named exactly (`torch.optim.Adam`), checked before Hydra instantiates
-them; they are never built from a checkpoint that is only loaded.
+with its keyword arguments (the model adds the input channels, to a backbone that takes it the patch's
+scale count, and to a head that takes it the backbone's tower count: `zoo.registry.Registry.build`);
+`data` describes the patches it was trained on (what `Descriptor.describe` needs); `mining` sets the
+in-batch hard negatives of training (`zoo.mining`). All are saved as hyper-parameters, so a checkpoint
+rebuilds its model from names alone. The optimizer and scheduler are `torch.optim` classes named exactly
+(`torch.optim.Adam`), checked before Hydra instantiates them; they are never built from a checkpoint
+that is only loaded.
 """
 from __future__ import annotations
 
@@ -74,7 +75,8 @@ class DescriptorModule(L.LightningModule):
             scales = max(1, in_channels // len(channels or CHANNELS))
         self.backbone = BACKBONES.build(backbone, "backbone", {"scales": scales}, in_channels=in_channels)
         trunk_size, descriptor_size = self.backbone.shapes()
-        self.head = HEADS.build(head, "head", descriptor_size=descriptor_size, trunk_size=trunk_size)
+        self.head = HEADS.build(head, "head", {"towers": getattr(self.backbone, "towers", 1)},
+                                descriptor_size=descriptor_size, trunk_size=trunk_size)
         if not self.head.uses_last_conv:  # replaced by the head's layers: no unused weights (DDP needs all used)
             self.backbone.last = nn.Identity()
         self.val_fpr95, self.test_fpr95 = FPR95(), FPR95()

@@ -1,13 +1,13 @@
 # @package _global_
-# The long preset: the default recipe with 3x the simulated training sequences and 4x the steps, about
-# an hour on a 2-core CPU (DenseNet + metric, ~4 steps/s with augmentation and mining) including extraction,
-# within a 2 h budget; validation every 1000 steps. For the simulator only (data=synthetic, the default:
-# its sequences are simulator seeds): python -m zoo.train experiment=long
+# The long preset: the default recipe with a network and a metric head of its own for each of two cubes
+# (1.6 m and 2.4 m around each keypoint), each tower trained with its own loss, scores summed: an ensemble
+# of two single-cube models in one run (zoo/backbones/towers.py, zoo/heads/towers.py). About an hour on a
+# 2-core CPU including the test (3000 steps, ~0.9 steps/s), within a 2 h budget; its cache holds both cubes.
+# For a single-source data config (data=synthetic|folder|kitti), not data=mix.
+# python -m zoo.train experiment=long
+defaults:
+  - override /backbone: towers
+  - override /head: towers
 data:
-  sequences:
-    train: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17]
-    val: [1000, 1001]
-trainer:
-  max_epochs: -1
-  max_steps: 12000
-  val_check_interval: 1000
+  patch:
+    scales: [1.0, 1.5]

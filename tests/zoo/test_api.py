@@ -54,6 +54,7 @@ def test_load_describes_a_scan_reproducibly_with_the_recorded_definition(run, sc
     assert isinstance(a, Features) and a.descriptors.shape == (len(a), 256) and len(a) > 50
     np.testing.assert_array_equal(a.descriptors, b.descriptors)
     assert Descriptor.load(run / "checkpoints" / "best.ckpt").identity == d.identity
+    assert Descriptor.load(run / "checkpoints").identity == d.identity  # the run's checkpoints/ folder
 
 
 def test_sampled_keypoints_are_the_data_pipelines(run, scans):
@@ -73,6 +74,13 @@ def test_describe_equals_the_training_modules_embedding_of_the_same_patches(scan
     with torch.no_grad():
         expected = d.module.embed(torch.from_numpy(decode(codes))).numpy()
     np.testing.assert_allclose(d.describe(scan, keys).descriptors, expected, atol=1e-5)
+
+
+def test_a_scan_too_sparse_for_any_keypoint_says_so():
+    d = untrained("resnet8", "hinge")
+    points = np.random.default_rng(0).uniform(-20, 20, (300, 3)).astype(np.float32)
+    with pytest.warns(UserWarning, match="no keypoint of this 300-point scan has min_points=100 points in its 1.6 m"):
+        assert len(d.describe((points, np.zeros(300, np.float32)))) == 0
 
 
 def test_inputs_as_arrays_and_open3d_clouds_give_the_same_descriptors(scans):

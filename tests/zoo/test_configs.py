@@ -8,6 +8,7 @@ from hydra import compose, initialize_config_dir
 from hydra.utils import instantiate
 from omegaconf import OmegaConf
 
+from datamodules.errors import DataError
 from tests.conftest import REPO
 from zoo.mining import MiningParams
 from zoo.registry import BACKBONES, HEADS
@@ -46,7 +47,11 @@ def test_top_level_configs_list_self_first(name):
 @pytest.mark.parametrize("trainer", ["cpu", "gpu"])
 def test_every_experiment_value_arrives(experiment, trainer):
     cfg = _compose("train", f"experiment={experiment}", f"trainer={trainer}")
-    for path, value in _leaves(OmegaConf.load(CONF / "experiment" / f"{experiment}.yaml")):
+    preset = OmegaConf.load(CONF / "experiment" / f"{experiment}.yaml")
+    for entry in preset.pop("defaults", []):  # `override /backbone: towers`: the group's yaml, named so
+        for key, option in entry.items():
+            assert _get(cfg, (key.removeprefix("override /"), "name")) == option, key
+    for path, value in _leaves(preset):
         assert _get(cfg, path) == value, path
 
 
@@ -78,6 +83,10 @@ def test_every_backbone_and_head_config_builds_its_model(backbone, head):
     scales = "[1,1.5]" if backbone == "towers" else "[1]"  # towers: one per scale, two or more
     cfg = _compose("train", f"backbone={backbone}", f"head={head}", f"data.patch.scales={scales}")
     dm = instantiate(cfg.data)
+    if head == "towers" and backbone != "towers":  # a head per tower needs towers
+        with pytest.raises(DataError, match="head=towers: one head per tower of backbone=towers"):
+            build_module(cfg, dm.in_channels, list(dm.channels))
+        return
     module = build_module(cfg, dm.in_channels, list(dm.channels))
     assert BACKBONES.name_of(type(module.backbone)) == backbone and HEADS.name_of(type(module.head)) == head
     patches = torch.rand(2, dm.in_channels, 64, 64)

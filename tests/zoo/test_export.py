@@ -13,7 +13,7 @@ from zoo.export import export
 from zoo.module import DescriptorModule
 from zoo.registry import BACKBONES, HEADS
 
-MODELS = [(b, h) for b in BACKBONES.names() for h in HEADS.names()]
+MODELS = [(b, h) for b in BACKBONES.names() for h in HEADS.names() if h != "towers" or b == "towers"]
 
 
 @pytest.mark.parametrize("backbone,head", MODELS)
@@ -27,7 +27,7 @@ def test_exported_equals_eager(backbone, head, fmt, tmp_path):
     data = {**DATA, "patch": {**DATA["patch"], "scales": scales}}
     module = DescriptorModule({"name": backbone}, {"name": head}, 2 * len(scales), data=data)
     errors = export(module, fmt, tmp_path)
-    assert set(errors) == ({"embedder", "scorer"} if head == "metric" else {"embedder"})
+    assert set(errors) == ({"embedder", "scorer"} if head in ("metric", "towers") else {"embedder"})
     assert all(e <= 1e-4 for e in errors.values()), errors
     card = json.loads((tmp_path / "descriptor.json").read_text())
     assert card["patch"] == data["patch"] and card["descriptor_size"] == module.descriptor_size

@@ -9,7 +9,8 @@ from zoo.inference import CompiledGraph, inference_graph
 from zoo.learned import LearnedDescriptor
 from zoo.module import DescriptorModule
 
-MODELS = [(b, h) for b in ("densenet", "matchnet", "resnet8", "towers") for h in ("metric", "hinge")]
+MODELS = [*((b, h) for b in ("densenet", "matchnet", "resnet8", "towers") for h in ("metric", "hinge")),
+          ("towers", "towers")]
 
 
 def trained_like(backbone: str, head: str) -> DescriptorModule:

@@ -4,7 +4,8 @@ import torch
 
 from datamodules.errors import DataError
 from zoo.heads.hinge import HingeHead
-from zoo.mining import MiningParams, hard_negative_loss, hardest_negatives
+from zoo.heads.towers import TowersHead
+from zoo.mining import MiningParams, _hard_negative_loss, hard_negative_loss, hardest_negatives
 from zoo.module import DescriptorModule
 
 # places: sequence, track, world x, y, z (mm)
@@ -100,3 +101,17 @@ def test_a_training_step_adds_the_weighted_loss_of_the_hardest_negatives_of_its_
     # hardest of another place: item 0's a -> item 1's negative a (0.3 away; its own negative a, 0.05 away,
     # lies 1 m off in the same sequence), item 0's b -> the same (0.2), item 1's a and b -> nothing within margin
     torch.testing.assert_close(mined - module.training_step(batch, 0), torch.tensor(0.5 * (0.7 + 0.8) / 4))
+
+
+def test_a_head_per_tower_mines_each_towers_own_hardest_negatives():
+    head = TowersHead(descriptor_size=4, trunk_size=4, towers=2, head={"name": "hinge", "hidden": [], "dim": 2})
+    anchors, candidates = _descriptors()
+    # tower 1: candidate 0 is far from anchor 0 and 4 near anchor 1, so the two towers choose differently
+    other = torch.tensor([[5.0, 0.0], [0.0, 0.3], [10.0, 0.9], [10.0, 5.0], [10.0, 0.2]])
+    both_a, both_c = torch.cat([anchors, anchors], 1), torch.cat([candidates, other], 1)
+    loss = hard_negative_loss(head, both_a, both_c, ANCHORS, CANDIDATES, min_distance=2.0)
+    single = HingeHead(descriptor_size=2, trunk_size=2, dim=2, margin=1.0)
+    expected = sum(hard_negative_loss(single, anchors, c, ANCHORS, CANDIDATES, 2.0) for c in (candidates, other))
+    torch.testing.assert_close(loss, expected)
+    joint = _hard_negative_loss(head, both_a, both_c, ANCHORS, CANDIDATES, min_distance=2.0)  # by the summed score
+    assert not torch.isclose(loss, joint)

@@ -63,3 +63,59 @@ def test_bad_towers_give_one_clear_line(backbone, in_channels, message):
 def test_channels_that_do_not_split_into_the_scales_are_refused():
     with pytest.raises(DataError, match="5 input channels do not split into 2 scales"):
         Towers(in_channels=5, scales=2)
+
+
+NO_DROPOUT = {"name": "towers", "tower": {"name": "densenet", "dropout": 0.0}}  # training steps comparable
+
+
+def _tower_alone(module: DescriptorModule, i: int) -> DescriptorModule:
+    """Tower i of a `head=towers` model as a single-scale model of its own (a DenseNet and a metric head)."""
+    alone = DescriptorModule(NO_DROPOUT["tower"], {"name": "metric"}, 2)
+    alone.backbone.trunk.load_state_dict(module.backbone.trunk.parts[i].state_dict())
+    alone.backbone.last.load_state_dict(module.backbone.last.parts[i].state_dict())
+    alone.head.load_state_dict(module.head.heads[i].state_dict())
+    return alone
+
+
+def test_a_head_per_tower_scores_and_trains_as_separate_models_would():
+    torch.manual_seed(0)
+    module = DescriptorModule(NO_DROPOUT, {"name": "towers"}, 4)
+    alone = [_tower_alone(module, i) for i in range(2)]
+    a, b, y = torch.rand(6, 4, 64, 64), torch.rand(6, 4, 64, 64), torch.tensor([1, 0, 1, 0, 1, 0])
+    with torch.no_grad():  # eval: the score is the sum of the single-scale models' scores
+        expected = sum(m.eval()(a[:, 2 * i:2 * i + 2], b[:, 2 * i:2 * i + 2]) for i, m in enumerate(alone))
+        torch.testing.assert_close(module.eval()(a, b), expected)
+        da, db = module.embed(torch.cat([a, b])).chunk(2)
+        torch.testing.assert_close(module.head.pairwise(da, db).diagonal(), module.head.score(da, db))
+    module.train().head.loss(*module.embed(torch.cat([a, b])).chunk(2), y).backward()
+    for i, m in enumerate(alone):  # training: each tower gets the gradient of its own model's loss, no other
+        m.train().head.loss(*m.embed(torch.cat([a[:, 2 * i:2 * i + 2], b[:, 2 * i:2 * i + 2]])).chunk(2), y).backward()
+        ours = [*module.backbone.trunk.parts[i].parameters(), *module.backbone.last.parts[i].parameters(),
+                *module.head.heads[i].parameters()]
+        theirs = [*m.backbone.trunk.parameters(), *m.backbone.last.parameters(), *m.head.parameters()]
+        for p, q in zip(ours, theirs, strict=True):
+            torch.testing.assert_close(p.grad, q.grad, atol=1e-5, rtol=1e-4)
+
+
+def test_a_head_per_tower_of_hinge_heads_embeds_each_towers_trunk():
+    torch.manual_seed(0)
+    module = DescriptorModule({"name": "towers"}, {"name": "towers", "head": {"name": "hinge"}}, 4).eval()
+    x = torch.rand(3, 4, 64, 64)
+    with torch.no_grad():
+        out = module.embed(x)
+        first = module.head.heads[0].embed(module.backbone.trunk.parts[0](x[:, :2].contiguous()))
+    assert out.shape == (3, 512) and module.descriptor_size == 512
+    torch.testing.assert_close(out[:, :256], first)
+
+
+@pytest.mark.parametrize("backbone,head,message", [
+    ({"name": "densenet"}, {"name": "towers"}, "head=towers: one head per tower of backbone=towers, but the backbone"),
+    ({"name": "towers"}, {"name": "towers", "head": {"name": "towers"}}, "head.head.name=towers"),
+    ({"name": "towers"}, {"name": "towers", "towers": 3}, "head.towers: set by the model"),
+    ({"name": "towers"}, {"name": "towers", "head": {"name": "metric", "dim": 3}},
+     "head.head 'metric': got an unexpected keyword argument 'dim'"),
+])
+def test_bad_heads_per_tower_give_one_clear_line(backbone, head, message):
+    in_channels = 4 if backbone["name"] == "towers" else 2
+    with pytest.raises(DataError, match=re.escape(message)):
+        DescriptorModule(backbone, head, in_channels)

@@ -6,7 +6,8 @@ second, ...). `Towers` runs each group through its own copy of the `tower` backb
 in `conf/backbone/`) and concatenates the towers' trunk features and descriptors along the channels:
 (B, C, 64, 64) -> (B, S x the tower's descriptor size), tower-major. Where one backbone over all channels
 mixes the scales from its first conv, here each cube edge keeps features of its own up to the head, as the
-single-scale models of an ensemble do, but trained jointly.
+single-scale models of an ensemble do, but trained jointly; with `head=towers` (`zoo.heads.towers`) each
+tower also has a head and a loss of its own.
 """
 from __future__ import annotations
 
@@ -47,5 +48,6 @@ class Towers(Backbone):
             raise DataError("backbone.tower.name=towers: a tower is one backbone; name another one, e.g. densenet")
         nets = [BACKBONES.build(tower, "backbone.tower", in_channels=in_channels // scales, patch_size=patch_size)
                 for _ in range(scales)]
+        self.towers = scales
         self.trunk = PerGroup([net.trunk for net in nets])
         self.last = PerGroup([net.last for net in nets])

@@ -6,10 +6,17 @@ from torch import nn
 
 
 class Head(nn.Module):
-    """`uses_last_conv`: whether `embed` takes the backbone's full output (True) or its trunk features."""
+    """`uses_last_conv`: whether `embed` takes the backbone's full output (True) or its trunk features;
+    `learned_score`: whether `score` is a network (exported beside the embedder) rather than a distance."""
 
     uses_last_conv: bool = True
+    learned_score: bool = False
     descriptor_size: int
+
+    def parts(self, descriptors: torch.Tensor) -> list[tuple[Head, torch.Tensor]]:
+        """The heads trained as separate models and their columns of (B, descriptor_size) descriptors: here
+        this head and all of them; several for a head per tower (`zoo.heads.towers`)."""
+        return [(self, descriptors)]
 
     def embed(self, features: torch.Tensor) -> torch.Tensor:
         """(B, ...) backbone features -> (B, descriptor_size) descriptors."""

@@ -1,0 +1,53 @@
+"""One head per tower (`backbone=towers`), each trained with a loss of its own; a pair's score is the sum
+of the towers' scores: an ensemble of one model per cube edge, trained in one run.
+
+With one head over all towers (`head=metric`), the head learns one metric of both cubes jointly and may
+lean on whichever cube is easier; here each tower and its head learn as a single-scale model would, on
+the same batches (the loss is the sum of the towers' losses, so no gradient crosses towers; mined
+negatives are chosen per tower, `zoo.mining`), as the separately trained models of an `zoo.ensemble`.
+"""
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from datamodules.errors import DataError
+from zoo.heads.base import Head
+from zoo.registry import HEADS
+
+
+@HEADS.register("towers")
+class TowersHead(Head):
+    """`towers` copies of the `head` config (a head's config, as in `conf/head/`), tower i's on the i-th
+    equal share of the features and of the descriptor (tower-major, as `zoo.backbones.towers` lays them)."""
+
+    def __init__(self, descriptor_size: int, trunk_size: int, towers: int = 1, head: dict | None = None):
+        super().__init__()
+        if towers < 2:
+            raise DataError("head=towers: one head per tower of backbone=towers, but the backbone has no towers; "
+                            "use backbone=towers 'data.patch.scales=[1,1.5]' or a single head (head=metric)")
+        head = {"name": "metric"} if head is None else head
+        if isinstance(head, dict) and head.get("name") == "towers":
+            raise DataError("head.head.name=towers: a tower's head is one head; name another one, e.g. metric")
+        self.heads = nn.ModuleList(HEADS.build(head, "head.head", descriptor_size=descriptor_size // towers,
+                                               trunk_size=trunk_size // towers) for _ in range(towers))
+        self.uses_last_conv = self.heads[0].uses_last_conv
+        self.learned_score = self.heads[0].learned_score
+        self.descriptor_size = sum(h.descriptor_size for h in self.heads)
+
+    def parts(self, descriptors: torch.Tensor) -> list[tuple[Head, torch.Tensor]]:
+        size = self.heads[0].descriptor_size
+        return [(h, descriptors[:, i * size:(i + 1) * size]) for i, h in enumerate(self.heads)]
+
+    def embed(self, features: torch.Tensor) -> torch.Tensor:
+        groups = features.chunk(len(self.heads), dim=1)  # indexed, not zipped: torch.fx traces it (zoo/inference.py)
+        return torch.cat([h.embed(groups[i]) for i, h in enumerate(self.heads)], dim=1)
+
+    def score(self, a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+        return sum(h.score(x, y) for (h, x), (_, y) in zip(self.parts(a), self.parts(b)))
+
+    def pairwise(self, a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+        return sum(h.pairwise(x, y) for (h, x), (_, y) in zip(self.parts(a), self.parts(b)))
+
+    def loss(self, a: torch.Tensor, b: torch.Tensor, labels: torch.Tensor) -> torch.Tensor:
+        return sum(h.loss(x, y, labels) for (h, x), (_, y) in zip(self.parts(a), self.parts(b)))
