@@ -28,7 +28,7 @@ patches:
   repeats: 5
 models:
   backbones: [densenet, matchnet, resnet8]   # zoo.registry.BACKBONES (of one scale: not towers)
-  heads: [metric, hinge]                     # zoo.registry.HEADS (not towers: it needs towers)
+  heads: [metric, hinge]                     # zoo.registry.HEADS (not towers: it needs backbone=towers)
   batch_size: 32
   steps: 10
   embed_batch: 512

@@ -1,4 +1,4 @@
-# python -m zoo.train [backbone=densenet|matchnet|resnet8] [head=metric|hinge] [data=...] [experiment=paper]
+# python -m zoo.train [backbone=densenet|matchnet|resnet8] [head=metric|hinge] [data=...] [experiment=paper|long]
 # (backbone=towers needs two or more scales: backbone=towers 'data.patch.scales=[1,1.5]'; head=towers, a head
 # per tower, needs backbone=towers)
 # The default trains quickly on a laptop CPU (3000 steps, conf/trainer/cpu.yaml); experiment=paper uses the

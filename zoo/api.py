@@ -105,13 +105,13 @@ class Descriptor(ABC):
     @staticmethod
     def load(path: str | Path | Sequence[str | Path], device: str | None = None, keypoints: dict | None = None,
              precision: str | None = None, compile: bool = False) -> Descriptor:
-        """A trained descriptor from a `.ckpt`, a run directory or a multirun directory with one run; a
-        list of them loads an `Ensemble` (`zoo.ensemble`: descriptors side by side, scores summed; the
-        options below apply to every member, keypoints are sampled as the first member samples them);
-        `keypoints` overrides fields of the recorded sampling that `describe(scan)` uses ({"radius": 0.5});
-        `precision` 'bf16' | 'fp32' (default: bf16 where the CPU has bfloat16 units); `compile`: run the
-        network through `torch.compile` (seconds once per process; faster for most backbones, see
-        `zoo.bench 'suites=[inference]'`)."""
+        """A trained descriptor from a `.ckpt`, a run directory (or its `checkpoints/`) or a multirun
+        directory with one run; a list of them loads an `Ensemble` (`zoo.ensemble`: descriptors side by
+        side, scores summed; the options below apply to every member, keypoints are sampled as the first
+        member samples them); `keypoints` overrides fields of the recorded sampling that `describe(scan)`
+        uses ({"radius": 0.5}); `precision` 'bf16' | 'fp32' (default: bf16 where the CPU has bfloat16
+        units); `compile`: run the network through `torch.compile` (seconds once per process; faster for
+        most backbones, see `zoo.bench 'suites=[inference]'`)."""
         from zoo.learned import LearnedDescriptor
 
         if isinstance(path, Sequence) and not isinstance(path, str):
@@ -137,8 +137,8 @@ class Descriptor(ABC):
         if keypoints is None and not len(keys):
             kp = self.keypoint_params
             warnings.warn(f"describe: no keypoint of this {len(points)}-point scan has min_points={kp.min_points} "
-                          f"points in its {self.sampling_patch.cube_size} m cube; pass keypoints= or sample "
-                          "more sparsely, e.g. keypoints={'min_points': 20} when loading", stacklevel=2)
+                          f"points in its {self.sampling_patch.cube_size} m cube; pass keypoints=, or accept "
+                          "fewer points per cube, e.g. keypoints={'min_points': 20} when loading", stacklevel=2)
         descriptors = self._describe(points, intensity, keys) if len(keys) else np.zeros((0, self.size), np.float32)
         return Features(keys, np.asarray(descriptors, np.float32), self.identity, self.patch)
 

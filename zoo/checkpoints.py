@@ -18,15 +18,23 @@ from zoo.registry import BACKBONES, HEADS
 MODEL_KEYS = ("backbone", "head", "in_channels", "channels", "data")  # what loading builds; never the optimizer
 
 
+def best_checkpoints(directory: Path) -> list[Path]:
+    """The `best.ckpt` of a run's `checkpoints/` directory, or of every run below `directory`."""
+    if (directory / "best.ckpt").is_file():
+        return [directory / "best.ckpt"]
+    return sorted(directory.rglob("checkpoints/best.ckpt"))
+
+
 def resolve_checkpoint(path: str | Path) -> Path:
     """A `.ckpt` file, a run directory (its `checkpoints/best.ckpt`), a run's `checkpoints/` directory or a
     multirun directory holding exactly one run."""
     path = Path(path)
     if path.is_dir():
-        found = [path / "best.ckpt"] if (path / "best.ckpt").is_file() else sorted(path.rglob("checkpoints/best.ckpt"))
+        found = best_checkpoints(path)
         if len(found) != 1:
             runs = f"{len(found)} runs" if found else "no checkpoints/best.ckpt"
-            raise DataError(f"{path}: {runs} below this directory; give one run directory or a .ckpt file")
+            raise DataError(f"{path}: {runs} below this directory; give one run directory, its checkpoints/ or "
+                            "a .ckpt file")
         return found[0]
     return path
 
@@ -89,7 +97,7 @@ def describe(config: dict) -> str:
 
 
 def load_module(path: str | Path) -> DescriptorModule:
-    """The trained module of a checkpoint (file or run directory), in eval mode."""
+    """The trained module of a checkpoint (as `resolve_checkpoint` finds it), in eval mode."""
     path = resolve_checkpoint(path)
     ckpt = read_checkpoint(path)
     module = DescriptorModule(**model_config(ckpt["hyper_parameters"], path))

@@ -1,8 +1,9 @@
 """`python -m zoo.export ckpt=RUN format=torchscript|onnx out=DIR`: a trained descriptor for C++ and
 other runtimes.
 
-Writes `embedder.pt|onnx` (decoded patches (B, C, R, R) float32 -> descriptors (B, D)), for a metric
-head also `scorer.pt|onnx` (two descriptor batches (B, D) -> scores (B,), the logit difference), both
+Writes `embedder.pt|onnx` (decoded patches (B, C, R, R) float32 -> descriptors (B, D)), for a head
+whose score is not minus the Euclidean distance also `scorer.pt|onnx` (two descriptor batches (B, D) ->
+scores (B,), e.g. the metric head's logit difference), both
 with a dynamic batch size, and `descriptor.json`: the patch definition, channels, keypoint sampling and
 patch encoding a caller must reproduce. Each exported graph is run against the eager model on random
 input (ONNX through onnxruntime, where installed) and the largest difference is reported.
@@ -43,13 +44,13 @@ class Scorer(nn.Module):
 
 
 def graphs(module: DescriptorModule) -> dict[str, tuple[nn.Module, tuple[torch.Tensor, ...]]]:
-    """The graphs to export with example inputs: the embedder, and the scorer of a head whose score is a
-    network (metric)."""
+    """The graphs to export with example inputs: the embedder, and the scorer of a head whose score is not
+    a plain distance (metric, a head per tower)."""
     module = module.float().eval().to(memory_format=torch.contiguous_format)
     c, d = module.hparams.in_channels, module.descriptor_size
     size = module.backbone.patch_size
     out = {"embedder": (Embedder(module).eval(), (torch.rand(4, c, size, size),))}
-    if module.head.learned_score:
+    if not module.head.distance_score:
         out["scorer"] = (Scorer(module).eval(), (torch.randn(4, d), torch.randn(4, d)))
     return out
 
@@ -94,7 +95,7 @@ def export(module: DescriptorModule, fmt: str, out: Path, check_batch: int = 7) 
             errors[name] = float("nan") if got is None else float(np.abs(got - graph(*check).numpy()).max())
     data = module.hparams.data or {}
     card = {"model": module.name, "descriptor_size": module.descriptor_size, "in_channels": module.hparams.in_channels,
-            "score": "logit difference (higher = more alike)" if "scorer" in errors else "minus Euclidean distance",
+            "score": module.head.score_text,
             "patch": asdict(PatchParams(**data["patch"])) if "patch" in data else None,  # with its scales
             "channels": data.get("channels"), "keypoints": data.get("keypoints"),
             "sensor": data.get("sensor"), "extraction_version": data.get("extraction_version"),

@@ -61,7 +61,7 @@ class LearnedDescriptor(Descriptor):
         self.keypoint_params = keypoint_params(keypoints, data["keypoints"])
         self.channels = tuple(data["channels"])
         self.name, self.size, self.identity = module.name, module.descriptor_size, identity
-        if module.head.learned_score:
+        if not module.head.distance_score:
             self.match_block = 64  # 64 x 64 pairs through the head at a time: fastest on a 2-core CPU (zoo.bench api)
 
     @classmethod

@@ -11,18 +11,19 @@ from datamodules.errors import DataError
 from datamodules.patches import CHANNELS, PatchParams
 from zoo.api import Descriptor
 from zoo.app import check_choices
-from zoo.checkpoints import resolve_checkpoint
+from zoo.checkpoints import best_checkpoints, resolve_checkpoint
 from zoo.ensemble import Ensemble
 from zoo.learned import LearnedDescriptor
 from zoo.registry import HANDCRAFTED
 
 
 def checkpoint_files(entries: list[str]) -> list[Path]:
-    """Checkpoint paths from files and run or multirun directories (every run below a directory)."""
+    """Checkpoint paths from files, run directories (or their `checkpoints/`) and multirun directories
+    (every run below a directory)."""
     files = []
     for entry in entries:
         path = Path(entry)
-        found = sorted(path.rglob("checkpoints/best.ckpt")) if path.is_dir() else [resolve_checkpoint(path)]
+        found = best_checkpoints(path) if path.is_dir() else [resolve_checkpoint(path)]
         if not found:
             raise DataError(f"{path}: no checkpoints/best.ckpt below this directory (ckpts)")
         files += found

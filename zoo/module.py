@@ -75,7 +75,7 @@ class DescriptorModule(L.LightningModule):
             scales = max(1, in_channels // len(channels or CHANNELS))
         self.backbone = BACKBONES.build(backbone, "backbone", {"scales": scales}, in_channels=in_channels)
         trunk_size, descriptor_size = self.backbone.shapes()
-        self.head = HEADS.build(head, "head", {"towers": getattr(self.backbone, "towers", 1)},
+        self.head = HEADS.build(head, "head", {"towers": self.backbone.towers},
                                 descriptor_size=descriptor_size, trunk_size=trunk_size)
         if not self.head.uses_last_conv:  # replaced by the head's layers: no unused weights (DDP needs all used)
             self.backbone.last = nn.Identity()
@@ -90,7 +90,7 @@ class DescriptorModule(L.LightningModule):
     @property
     def name(self) -> str:
         """'DenseNet+MetricHead'-style name of the model."""
-        return f"{type(self.backbone).__name__}+{type(self.head).__name__}"
+        return f"{self.backbone.name}+{self.head.name}"
 
     @property
     def descriptor_size(self) -> int:

@@ -49,6 +49,7 @@ def test_every_experiment_value_arrives(experiment, trainer):
     cfg = _compose("train", f"experiment={experiment}", f"trainer={trainer}")
     preset = OmegaConf.load(CONF / "experiment" / f"{experiment}.yaml")
     for entry in preset.pop("defaults", []):  # `override /backbone: towers`: the group's yaml, named so
+        assert OmegaConf.is_dict(entry), f"{experiment}.yaml: defaults entry {entry}: expected `override /GROUP: X`"
         for key, option in entry.items():
             assert _get(cfg, (key.removeprefix("override /"), "name")) == option, key
     for path, value in _leaves(preset):

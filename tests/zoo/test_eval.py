@@ -12,7 +12,7 @@ from datamodules.patches import PatchParams
 from tests.conftest import REPO
 from tests.zoo.test_train import SHORT, TINY_DATA
 from zoo.eval import check_patch
-from zoo.methods import method_name
+from zoo.methods import checkpoint_files, method_name
 
 
 def _run(module, *args):
@@ -48,6 +48,19 @@ def test_other_scales_are_evaluated_on_the_same_pairs_unless_cached_patches_are_
         check_patch(two, one, "run.ckpt", cached=True)
     with pytest.raises(DataError, match=r"data\.patch\.cube_size=1\.6, but run\.ckpt"):
         check_patch(SimpleNamespace(patch=PatchParams(cube_size=2.4)), one, "run.ckpt")
+
+
+def test_checkpoints_come_from_files_runs_their_checkpoints_folders_and_multiruns(tmp_path):
+    best = [tmp_path / "multi" / run / "checkpoints" / "best.ckpt" for run in ("0", "1")]
+    for path in best:
+        path.parent.mkdir(parents=True)
+        path.touch()
+    run = best[0].parent.parent
+    entries = [best[0], run, run / "checkpoints", tmp_path / "multi"]
+    assert checkpoint_files([str(e) for e in entries]) == [best[0]] * 3 + best
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(DataError, match="no checkpoints/best.ckpt below this directory"):
+        checkpoint_files([str(tmp_path / "empty")])
 
 
 @pytest.mark.slow

@@ -13,7 +13,8 @@ from zoo.export import export
 from zoo.module import DescriptorModule
 from zoo.registry import BACKBONES, HEADS
 
-MODELS = [(b, h) for b in BACKBONES.names() for h in HEADS.names() if h != "towers" or b == "towers"]
+MODELS = [*((b, h) for b in BACKBONES.names() for h in HEADS.names() if h != "towers" or b == "towers"),
+          ("towers", "towers-hinge")]  # a head per tower, each a hinge head
 
 
 @pytest.mark.parametrize("backbone,head", MODELS)
@@ -25,12 +26,14 @@ def test_exported_equals_eager(backbone, head, fmt, tmp_path):
     torch.manual_seed(0)
     scales = [1.0, 1.5] if backbone == "towers" else [1.0]  # towers: one per scale, two or more
     data = {**DATA, "patch": {**DATA["patch"], "scales": scales}}
-    module = DescriptorModule({"name": backbone}, {"name": head}, 2 * len(scales), data=data)
+    config = {"name": "towers", "head": {"name": "hinge"}} if head == "towers-hinge" else {"name": head}
+    module = DescriptorModule({"name": backbone}, config, 2 * len(scales), data=data)
     errors = export(module, fmt, tmp_path)
-    assert set(errors) == ({"embedder", "scorer"} if head in ("metric", "towers") else {"embedder"})
+    assert set(errors) == ({"embedder"} if head == "hinge" else {"embedder", "scorer"})  # a distance needs none
     assert all(e <= 1e-4 for e in errors.values()), errors
     card = json.loads((tmp_path / "descriptor.json").read_text())
     assert card["patch"] == data["patch"] and card["descriptor_size"] == module.descriptor_size
+    assert card["score"].startswith("sum over 2 towers of the") == head.startswith("towers")
 
 
 def test_a_patch_of_two_scales_exports_with_four_input_channels(tmp_path):

@@ -103,9 +103,11 @@ def test_a_head_per_tower_of_hinge_heads_embeds_each_towers_trunk():
     x = torch.rand(3, 4, 64, 64)
     with torch.no_grad():
         out = module.embed(x)
-        first = module.head.heads[0].embed(module.backbone.trunk.parts[0](x[:, :2].contiguous()))
+        for i in range(2):  # tower i's head on tower i's trunk features of scale i's channels
+            own = module.head.heads[i].embed(module.backbone.trunk.parts[i](x[:, 2 * i:2 * i + 2].contiguous()))
+            torch.testing.assert_close(out[:, 256 * i:256 * (i + 1)], own)
     assert out.shape == (3, 512) and module.descriptor_size == 512
-    torch.testing.assert_close(out[:, :256], first)
+    assert module.name == "Towers[DenseNet]+TowersHead[HingeHead]"
 
 
 @pytest.mark.parametrize("backbone,head,message", [

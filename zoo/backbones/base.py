@@ -10,6 +10,11 @@ class Backbone(nn.Module):
 
     trunk: nn.Module
     last: nn.Module
+    towers: int = 1  # separate networks side by side (zoo/backbones/towers.py)
+
+    @property
+    def name(self) -> str:
+        return type(self).__name__
 
     def __init__(self, in_channels: int, patch_size: int = 64):
         super().__init__()

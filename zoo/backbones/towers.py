@@ -48,6 +48,10 @@ class Towers(Backbone):
             raise DataError("backbone.tower.name=towers: a tower is one backbone; name another one, e.g. densenet")
         nets = [BACKBONES.build(tower, "backbone.tower", in_channels=in_channels // scales, patch_size=patch_size)
                 for _ in range(scales)]
-        self.towers = scales
+        self.towers, self.tower_name = scales, nets[0].name
         self.trunk = PerGroup([net.trunk for net in nets])
         self.last = PerGroup([net.last for net in nets])
+
+    @property
+    def name(self) -> str:
+        return f"Towers[{self.tower_name}]"

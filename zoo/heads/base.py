@@ -7,15 +7,21 @@ from torch import nn
 
 class Head(nn.Module):
     """`uses_last_conv`: whether `embed` takes the backbone's full output (True) or its trunk features;
-    `learned_score`: whether `score` is a network (exported beside the embedder) rather than a distance."""
+    `distance_score`: whether `score` is minus the Euclidean distance of whole descriptors (else it is a
+    network, exported beside the embedder); `score_text`: what the score is, for model cards."""
 
     uses_last_conv: bool = True
-    learned_score: bool = False
+    distance_score: bool = False
+    score_text: str
     descriptor_size: int
 
+    @property
+    def name(self) -> str:
+        return type(self).__name__
+
     def parts(self, descriptors: torch.Tensor) -> list[tuple[Head, torch.Tensor]]:
-        """The heads trained as separate models and their columns of (B, descriptor_size) descriptors: here
-        this head and all of them; several for a head per tower (`zoo.heads.towers`)."""
+        """The heads trained as separate models, each with its columns of (B, descriptor_size) descriptors;
+        a plain head: [(self, descriptors)]; a head per tower (`zoo.heads.towers`): one per tower."""
         return [(self, descriptors)]
 
     def embed(self, features: torch.Tensor) -> torch.Tensor:

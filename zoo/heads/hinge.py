@@ -14,6 +14,8 @@ from zoo.registry import HEADS
 @HEADS.register("hinge")
 class HingeHead(Head):
     uses_last_conv = False
+    distance_score = True
+    score_text = "minus Euclidean distance"
 
     def __init__(self, descriptor_size: int, trunk_size: int, hidden: list[int] = (512,), dim: int = 256,
                  margin: float = 1.0):

@@ -19,7 +19,7 @@ from zoo.registry import HEADS
 @HEADS.register("metric")
 class MetricHead(Head):
     uses_last_conv = True
-    learned_score = True
+    score_text = "logit difference (higher = more alike)"
 
     def __init__(self, descriptor_size: int, trunk_size: int, hidden: list[int] = (1024, 512, 512, 256)):
         super().__init__()

@@ -5,6 +5,7 @@ With one head over all towers (`head=metric`), the head learns one metric of bot
 lean on whichever cube is easier; here each tower and its head learn as a single-scale model would, on
 the same batches (the loss is the sum of the towers' losses, so no gradient crosses towers; mined
 negatives are chosen per tower, `zoo.mining`), as the separately trained models of an `zoo.ensemble`.
+The logged losses are these sums, so they read about `towers` times a single model's.
 """
 from __future__ import annotations
 
@@ -32,22 +33,31 @@ class TowersHead(Head):
         self.heads = nn.ModuleList(HEADS.build(head, "head.head", descriptor_size=descriptor_size // towers,
                                                trunk_size=trunk_size // towers) for _ in range(towers))
         self.uses_last_conv = self.heads[0].uses_last_conv
-        self.learned_score = self.heads[0].learned_score
         self.descriptor_size = sum(h.descriptor_size for h in self.heads)
+        self.score_text = (f"sum over {towers} towers of the {self.heads[0].score_text}, tower i's on the i-th "
+                           f"{self.heads[0].descriptor_size} descriptor columns")
+
+    @property
+    def name(self) -> str:
+        return f"TowersHead[{self.heads[0].name}]"
 
     def parts(self, descriptors: torch.Tensor) -> list[tuple[Head, torch.Tensor]]:
-        size = self.heads[0].descriptor_size
-        return [(h, descriptors[:, i * size:(i + 1) * size]) for i, h in enumerate(self.heads)]
+        columns = descriptors.chunk(len(self.heads), dim=1)
+        return [(h, columns[i]) for i, h in enumerate(self.heads)]
 
     def embed(self, features: torch.Tensor) -> torch.Tensor:
         groups = features.chunk(len(self.heads), dim=1)  # indexed, not zipped: torch.fx traces it (zoo/inference.py)
         return torch.cat([h.embed(groups[i]) for i, h in enumerate(self.heads)], dim=1)
 
+    def _summed(self, method: str, a: torch.Tensor, b: torch.Tensor, *args) -> torch.Tensor:
+        """Each tower's head's `method` on its columns of a and b, summed over the towers."""
+        return sum(getattr(h, method)(x, y, *args) for (h, x), (_, y) in zip(self.parts(a), self.parts(b)))
+
     def score(self, a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
-        return sum(h.score(x, y) for (h, x), (_, y) in zip(self.parts(a), self.parts(b)))
+        return self._summed("score", a, b)
 
     def pairwise(self, a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
-        return sum(h.pairwise(x, y) for (h, x), (_, y) in zip(self.parts(a), self.parts(b)))
+        return self._summed("pairwise", a, b)
 
     def loss(self, a: torch.Tensor, b: torch.Tensor, labels: torch.Tensor) -> torch.Tensor:
-        return sum(h.loss(x, y, labels) for (h, x), (_, y) in zip(self.parts(a), self.parts(b)))
+        return self._summed("loss", a, b, labels)
