@@ -70,6 +70,16 @@ class Registry:
             raise DataError(f"{key} {config['name']!r}: {err}; see conf/{self.kind}/{config['name']}.yaml") from None
         return entry(**params, **kwargs)
 
+    def build_copies(self, config: dict | None, key: str, copies: int, container: str, default: str,
+                     **kwargs) -> list[Any]:
+        """`copies` entries from one nested config (`{"name": default}` where None) inside the entry
+        `container`, e.g. the towers of `backbone=towers`; a nested `container` is refused."""
+        config = {"name": default} if config is None else config
+        if isinstance(config, dict) and config.get("name") == container:
+            raise DataError(f"{key}.name={container}: {key} is one {self.kind} inside {container}; name another "
+                            f"one, e.g. {default}")
+        return [self.build(config, key, **kwargs) for _ in range(copies)]
+
     def info(self, name: str) -> dict:
         self.get(name)
         return self._info[name]

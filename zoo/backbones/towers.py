@@ -11,6 +11,8 @@ tower also has a head and a loss of its own.
 """
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
+
 import torch
 from torch import nn
 
@@ -19,16 +21,22 @@ from zoo.backbones.base import Backbone
 from zoo.registry import BACKBONES
 
 
+def per_group(functions: Sequence[Callable[[torch.Tensor], torch.Tensor]], x: torch.Tensor) -> torch.Tensor:
+    """Splits the channels of x into len(functions) equal groups, one function each; concatenates their
+    outputs along the channels."""
+    groups = x.chunk(len(functions), dim=1)  # indexed, not zipped: torch.fx traces it (zoo/inference.py)
+    return torch.cat([f(groups[i]) for i, f in enumerate(functions)], dim=1)
+
+
 class PerGroup(nn.Module):
-    """Splits the channels into len(parts) equal groups, one module each; concatenates their outputs."""
+    """`per_group` of one module per channel group."""
 
     def __init__(self, parts: list[nn.Module]):
         super().__init__()
         self.parts = nn.ModuleList(parts)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        groups = x.chunk(len(self.parts), dim=1)  # indexed, not zipped: torch.fx traces it (zoo/inference.py)
-        return torch.cat([part(groups[i]) for i, part in enumerate(self.parts)], dim=1)
+        return per_group(self.parts, x)
 
 
 @BACKBONES.register("towers")
@@ -43,11 +51,8 @@ class Towers(Backbone):
                             "single backbone (backbone=densenet)")
         if in_channels % scales:
             raise DataError(f"backbone=towers: {in_channels} input channels do not split into {scales} scales")
-        tower = {"name": "densenet"} if tower is None else tower
-        if isinstance(tower, dict) and tower.get("name") == "towers":
-            raise DataError("backbone.tower.name=towers: a tower is one backbone; name another one, e.g. densenet")
-        nets = [BACKBONES.build(tower, "backbone.tower", in_channels=in_channels // scales, patch_size=patch_size)
-                for _ in range(scales)]
+        nets = BACKBONES.build_copies(tower, "backbone.tower", scales, "towers", "densenet",
+                                      in_channels=in_channels // scales, patch_size=patch_size)
         self.towers, self.tower_name = scales, nets[0].name
         self.trunk = PerGroup([net.trunk for net in nets])
         self.last = PerGroup([net.last for net in nets])

@@ -13,6 +13,7 @@ import torch
 from torch import nn
 
 from datamodules.errors import DataError
+from zoo.backbones.towers import per_group
 from zoo.heads.base import Head
 from zoo.registry import HEADS
 
@@ -27,11 +28,9 @@ class TowersHead(Head):
         if towers < 2:
             raise DataError("head=towers: one head per tower of backbone=towers, but the backbone has no towers; "
                             "use backbone=towers 'data.patch.scales=[1,1.5]' or a single head (head=metric)")
-        head = {"name": "metric"} if head is None else head
-        if isinstance(head, dict) and head.get("name") == "towers":
-            raise DataError("head.head.name=towers: a tower's head is one head; name another one, e.g. metric")
-        self.heads = nn.ModuleList(HEADS.build(head, "head.head", descriptor_size=descriptor_size // towers,
-                                               trunk_size=trunk_size // towers) for _ in range(towers))
+        self.heads = nn.ModuleList(HEADS.build_copies(head, "head.head", towers, "towers", "metric",
+                                                      descriptor_size=descriptor_size // towers,
+                                                      trunk_size=trunk_size // towers))
         self.uses_last_conv = self.heads[0].uses_last_conv
         self.descriptor_size = sum(h.descriptor_size for h in self.heads)
         self.score_text = (f"sum over {towers} towers of the {self.heads[0].score_text}, tower i's on the i-th "
@@ -46,8 +45,7 @@ class TowersHead(Head):
         return [(h, columns[i]) for i, h in enumerate(self.heads)]
 
     def embed(self, features: torch.Tensor) -> torch.Tensor:
-        groups = features.chunk(len(self.heads), dim=1)  # indexed, not zipped: torch.fx traces it (zoo/inference.py)
-        return torch.cat([h.embed(groups[i]) for i, h in enumerate(self.heads)], dim=1)
+        return per_group([h.embed for h in self.heads], features)
 
     def _summed(self, method: str, a: torch.Tensor, b: torch.Tensor, *args) -> torch.Tensor:
         """Each tower's head's `method` on its columns of a and b, summed over the towers."""
