@@ -12,3 +12,6 @@ ckpts: []
 handcrafted: [fpfh, shot, 3dsc]
 radius: ${data.patch.cube_size}   # handcrafted neighbourhood radius: the patches' neighbourhood size
 max_pairs: null                   # score only the first N fixed test pairs (they are in random order)
+surfaces:                         # false positives counted apart for pairs of two keypoints on horizontal surfaces
+  normal_radius: 0.5              # normals from the 30 nearest scan points within this (m) (zoo/observations.py)
+  min_up: 0.9                     # horizontal: |normal . sensor z| above this (within ~26 degrees of up)

@@ -2,7 +2,11 @@
 
 Scores the fixed test pairs of the data config with every checkpoint and handcrafted method, all through
 the `Descriptor` interface, and writes `metrics.json` (`fpr95/<method>`, `auc/<method>`,
-`ms_per_keypoint/<method>`), `report.md` (method, feature size, FPR95 %), `results.csv` and `roc.png`.
+`ms_per_keypoint/<method>`, `fpr95_horizontal/<method>`, `fpr95_other/<method>`), `report.md` (method,
+feature size, FPR95 %, ...), `results.csv` and `roc.png`. The false positives at the FPR95 threshold are
+also counted apart for negative pairs of two keypoints on horizontal surfaces (road, pavement; config
+key `surfaces`): on real drives they are a few percent of the negatives and up to half of the learned
+models' false positives.
 A data config with one sequence split by spans (`data=folder`) is evaluated on the whole sequence; frames
 a checkpoint was trained on are named in a warning. A checkpoint whose patch definition differs from
 the data config's is refused (in an ensemble, `ckpts=[[RUN,RUN]]`, its first member's), but for its
@@ -30,7 +34,7 @@ from zoo.ensemble import Ensemble
 from zoo.learned import LearnedDescriptor
 from zoo.methods import checkpoint_note, descriptors
 from zoo.metrics import fpr_at_tpr
-from zoo.observations import pair_scores
+from zoo.observations import horizontal_pairs, pair_scores
 from zoo.plots import roc_figure
 
 
@@ -80,6 +84,8 @@ def main(cfg: DictConfig) -> None:
     if cfg.max_pairs:
         pairs, labels = pairs[: cfg.max_pairs], labels[: cfg.max_pairs]
     scores, seconds = pair_scores(compared, dm, pairs)
+    horizontal = torch.from_numpy(horizontal_pairs(dm, pairs, normal_radius=cfg.surfaces.normal_radius,
+                                                   min_up=cfg.surfaces.min_up))
     run_dir = Path(cfg.paths.output_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     y = torch.from_numpy(labels)
@@ -87,21 +93,33 @@ def main(cfg: DictConfig) -> None:
     for name, d in compared.items():
         s = torch.from_numpy(np.asarray(scores[name], np.float64))
         fpr95, auc = fpr_at_tpr(s, y), float(binary_auroc(s, y))
+        flat, other = fpr_at_tpr(s, y, within=horizontal), fpr_at_tpr(s, y, within=~horizontal)
         fpr, tpr, _ = binary_roc(s, y)
         curves[name] = (fpr.numpy(), tpr.numpy())
-        metrics |= {f"fpr95/{name}": fpr95, f"auc/{name}": auc, f"ms_per_keypoint/{name}": 1e3 * seconds[name]}
-        rows.append((name, d.size, 100 * fpr95, auc, 1e3 * seconds[name], "; ".join(map(str, sources.get(name, [])))))
+        metrics |= {f"fpr95/{name}": fpr95, f"auc/{name}": auc, f"ms_per_keypoint/{name}": 1e3 * seconds[name],
+                    f"fpr95_horizontal/{name}": flat, f"fpr95_other/{name}": other}
+        rows.append((name, d.size, 100 * fpr95, auc, 1e3 * seconds[name], 100 * flat, 100 * other,
+                     "; ".join(map(str, sources.get(name, [])))))
     roc_figure(curves, {n: metrics[f"fpr95/{n}"] for n in curves}).savefig(run_dir / "roc.png", dpi=110)
     with open(run_dir / "results.csv", "w", newline="") as f:
         writer = csv.writer(f)
-        writer.writerow(["method", "feature_size", "fpr95_percent", "auc", "ms_per_keypoint", "checkpoint"])
+        writer.writerow(["method", "feature_size", "fpr95_percent", "auc", "ms_per_keypoint",
+                         "fpr95_horizontal_percent", "fpr95_other_percent", "checkpoint"])
         writer.writerows(rows)
-    table = "\n".join(f"| {n} | {size} | {fpr:.2f} | {auc:.4f} | {ms:.3f} |" for n, size, fpr, auc, ms, _ in rows)
+    table = "\n".join(f"| {n} | {size} | {fpr:.2f} | {auc:.4f} | {ms:.3f} | {flat:.2f} | {other:.2f} |"
+                      for n, size, fpr, auc, ms, flat, other, _ in rows)
+    negatives = labels == 0
+    share = 100 * horizontal.numpy()[negatives].mean() if negatives.any() else float("nan")
     note = checkpoint_note(sources)
     report = (f"# FPR95 on {len(pairs):,} fixed test pairs of {dm.name} (half matching)\n\n"
-              f"| method | feature size | FPR95 (%) | AUC | ms per keypoint |\n|---|---|---|---|---|\n{table}\n\n"
+              f"| method | feature size | FPR95 (%) | AUC | ms per keypoint | horizontal (%) | other (%) |\n"
+              f"|---|---|---|---|---|---|---|\n{table}\n\n"
               f"handcrafted radius {cfg.radius} m, same keypoints as the patches; time per keypoint includes "
-              f"patch extraction or normals and neighbour search.\n{note}\n![ROC](roc.png)\n")
+              f"patch extraction or normals and neighbour search. Horizontal, other: the false-positive rate at "
+              f"the method's FPR95 threshold among the negative pairs whose two keypoints both lie on a "
+              f"horizontal surface (|normal . z| > {cfg.surfaces.min_up:g}, normals within "
+              f"{cfg.surfaces.normal_radius:g} m; {share:.1f} % of the negatives), and among the rest.\n"
+              f"{note}\n![ROC](roc.png)\n")
     write_outputs(run_dir, metrics, report)
 
 

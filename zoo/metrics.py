@@ -6,17 +6,30 @@ the logit difference for the metric head (ranks as P(match)), minus the Euclidea
 """
 from __future__ import annotations
 
+import math
+
 import torch
 from torchmetrics import Metric
-from torchmetrics.functional.classification import binary_roc
 from torchmetrics.utilities import dim_zero_cat
 
 
-def fpr_at_tpr(scores: torch.Tensor, labels: torch.Tensor, tpr_level: float = 0.95) -> float:
-    """False-positive rate at the first threshold whose true-positive rate reaches `tpr_level`."""
+def fpr_at_tpr(scores: torch.Tensor, labels: torch.Tensor, tpr_level: float = 0.95,
+               within: torch.Tensor | None = None) -> float:
+    """False-positive rate at the first threshold (scores descending) whose true-positive rate reaches
+    `tpr_level`: the k-th best positive's score, k = ceil(tpr_level x positives). `within` (a bool per pair):
+    the rate among the negatives it selects, at that same threshold of all pairs; which negatives a
+    descriptor confuses at FPR95's operating point. NaN without positives or selected negatives.
+    The threshold is a score, not a probability: torchmetrics' ROC maps scores outside [0, 1] through a
+    sigmoid, which ties every score above ~37 in float64."""
     scores, labels = torch.as_tensor(scores).flatten().double(), torch.as_tensor(labels).flatten().long()
-    fpr, tpr, _ = binary_roc(scores, labels)
-    return float(fpr[torch.nonzero(tpr >= tpr_level - 1e-12)[0, 0]])
+    positives = scores[labels == 1].sort(descending=True).values
+    negative = labels == 0
+    if within is not None:
+        negative &= torch.as_tensor(within).flatten().bool()
+    if not len(positives) or not negative.any():
+        return float("nan")
+    threshold = positives[math.ceil(tpr_level * len(positives) - 1e-9) - 1]
+    return float((scores[negative] >= threshold).double().mean())
 
 
 class FPR95(Metric):

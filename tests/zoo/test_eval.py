@@ -95,11 +95,16 @@ def test_eval_on_a_tiny_generated_set_writes_all_its_files(handcrafted, trained,
     metrics = json.loads((out / "metrics.json").read_text())
     for name in ("DenseNet+MetricHead", *handcrafted):
         assert 0.0 <= metrics[f"fpr95/{name}"] <= 1.0 and 0.0 <= metrics[f"auc/{name}"] <= 1.0
+        # the overall rate is a weighted mean of the rates on horizontal-surface pairs and on the rest
+        flat, other = metrics[f"fpr95_horizontal/{name}"], metrics[f"fpr95_other/{name}"]
+        assert min(flat, other) - 1e-9 <= metrics[f"fpr95/{name}"] <= max(flat, other) + 1e-9
     rows = list(csv.DictReader(open(out / "results.csv")))
     sizes = {"FPFH": "33", "SHOT": "352", "3DSC": "1980"}
     assert [r["feature_size"] for r in rows] == ["256", *(sizes[h] for h in handcrafted)]
     report = (out / "report.md").read_text()
     assert (out / "roc.png").stat().st_size > 10_000 and "| FPFH | 33 |" in report
+    assert "both lie on a horizontal surface (|normal . z| > 0.9, normals within 0.5 m;" in report
+    assert float(rows[-1]["fpr95_horizontal_percent"]) == pytest.approx(100 * flat)  # the last method's
     assert f"\nCheckpoints: DenseNet+MetricHead `{run / 'checkpoints' / 'best.ckpt'}`.\n" in report
 
 
