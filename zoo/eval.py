@@ -5,7 +5,7 @@ the `Descriptor` interface, and writes `metrics.json` (`fpr95/<method>`, `auc/<m
 `ms_per_keypoint/<method>`, `fpr95_horizontal/<method>`, `fpr95_other/<method>`), `report.md` (method,
 feature size, FPR95 %, ...), `results.csv` and `roc.png`. The false positives at the FPR95 threshold are
 also counted apart for negative pairs of two keypoints on horizontal surfaces (road, pavement; config
-key `surfaces`): on real drives they are a few percent of the negatives and up to half of the learned
+key `surfaces`): on real drives they are a few percent of the negatives and about half of the learned
 models' false positives.
 A data config with one sequence split by spans (`data=folder`) is evaluated on the whole sequence; frames
 a checkpoint was trained on are named in a warning. A checkpoint whose patch definition differs from
