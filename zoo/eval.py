@@ -34,7 +34,7 @@ from zoo.ensemble import Ensemble
 from zoo.learned import LearnedDescriptor
 from zoo.methods import checkpoint_note, descriptors
 from zoo.metrics import fpr_at_tpr
-from zoo.observations import horizontal_pairs, pair_scores
+from zoo.observations import pair_scores
 from zoo.plots import roc_figure
 
 
@@ -83,9 +83,8 @@ def main(cfg: DictConfig) -> None:
     pairs, labels = np.array(arrays["pairs"]), np.array(arrays["labels"])
     if cfg.max_pairs:
         pairs, labels = pairs[: cfg.max_pairs], labels[: cfg.max_pairs]
-    scores, seconds = pair_scores(compared, dm, pairs)
-    horizontal = torch.from_numpy(horizontal_pairs(dm, pairs, normal_radius=cfg.surfaces.normal_radius,
-                                                   min_up=cfg.surfaces.min_up))
+    scores, seconds, horizontal = pair_scores(compared, dm, pairs, surfaces=dict(cfg.surfaces))
+    horizontal = torch.from_numpy(horizontal)
     run_dir = Path(cfg.paths.output_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     y = torch.from_numpy(labels)

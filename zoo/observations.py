@@ -37,17 +37,23 @@ def _frames(dm: PatchPairDataModule, observations: np.ndarray, split: str, desc:
 
 
 def describe_observations(descriptors: dict[str, Descriptor], dm: PatchPairDataModule, observations: np.ndarray,
-                          split: str = "test") -> tuple[dict[str, np.ndarray], dict[str, float]]:
-    """(len(observations), size) descriptors per name, and seconds per keypoint per name."""
+                          split: str = "test", surfaces: dict | None = None
+                          ) -> tuple[dict[str, np.ndarray], dict[str, float], np.ndarray | None]:
+    """(len(observations), size) descriptors per name, seconds per keypoint per name and, given `surfaces`
+    (`on_horizontal_surface`'s `normal_radius` and `min_up`), whether each observation lies on a horizontal
+    surface (else None), all in one pass over the frames."""
     out = {name: np.zeros((len(observations), d.size), np.float32) for name, d in descriptors.items()}
     seconds = dict.fromkeys(descriptors, 0.0)
+    flat = None if surfaces is None else np.zeros(len(observations), bool)
     for scan, here, index in _frames(dm, observations, split, "describe"):
+        if flat is not None:
+            flat[here] = on_horizontal_surface(scan.points, index, **surfaces)
         keys = scan.points[index].astype(np.float64)
         for name, d in descriptors.items():
             start = time.perf_counter()
             out[name][here] = d.describe(scan, keys).descriptors
             seconds[name] += time.perf_counter() - start
-    return out, {name: s / max(1, len(observations)) for name, s in seconds.items()}
+    return out, {name: s / max(1, len(observations)) for name, s in seconds.items()}, flat
 
 
 def on_horizontal_surface(points: np.ndarray, index: np.ndarray, normal_radius: float = 0.5, min_up: float = 0.9
@@ -59,21 +65,14 @@ def on_horizontal_surface(points: np.ndarray, index: np.ndarray, normal_radius: 
     return np.abs(normals(points, normal_radius)[index, 2]) > min_up
 
 
-def horizontal_pairs(dm: PatchPairDataModule, pairs: np.ndarray, split: str = "test", normal_radius: float = 0.5,
-                     min_up: float = 0.9) -> np.ndarray:
-    """(P,) bool: both observations of each pair of `split` lie on a horizontal surface (`on_horizontal_surface`)."""
-    unique, inverse = np.unique(pairs, return_inverse=True)
-    flat = np.zeros(len(unique), bool)
-    for scan, here, index in _frames(dm, unique, split, "normals"):
-        flat[here] = on_horizontal_surface(scan.points, index, normal_radius, min_up)
-    return flat[inverse.reshape(pairs.shape)].all(axis=1)
-
-
 def pair_scores(descriptors: dict[str, Descriptor], dm: PatchPairDataModule, pairs: np.ndarray,
-                split: str = "test") -> tuple[dict[str, np.ndarray], dict[str, float]]:
-    """Scores of `pairs` (observation indices of `split`) per descriptor, and seconds per keypoint."""
+                split: str = "test", surfaces: dict | None = None
+                ) -> tuple[dict[str, np.ndarray], dict[str, float], np.ndarray | None]:
+    """Scores of `pairs` (observation indices of `split`) per descriptor, seconds per keypoint and, given
+    `surfaces` (see `describe_observations`), whether both observations of each pair lie on a horizontal
+    surface (else None)."""
     unique, inverse = np.unique(pairs, return_inverse=True)
     inverse = inverse.reshape(pairs.shape)
-    described, seconds = describe_observations(descriptors, dm, unique, split)
-    return {name: d.score(described[name][inverse[:, 0]], described[name][inverse[:, 1]])
-            for name, d in descriptors.items()}, seconds
+    described, seconds, flat = describe_observations(descriptors, dm, unique, split, surfaces)
+    return ({name: d.score(described[name][inverse[:, 0]], described[name][inverse[:, 1]])
+             for name, d in descriptors.items()}, seconds, None if flat is None else flat[inverse].all(axis=1))
