@@ -1,8 +1,8 @@
 # python -m zoo.train [backbone=densenet|matchnet|resnet8] [head=metric|hinge] [data=...] [experiment=paper|long]
-# (backbone=towers needs two or more scales: backbone=towers 'data.patch.scales=[1,1.5]'; head=towers, a head
-# per tower, needs backbone=towers)
-# The default trains quickly on a laptop CPU (3000 steps, conf/trainer/cpu.yaml); experiment=paper uses the
-# paper's schedule.
+# (backbone=towers, a network per cube, needs two or more scales, as the default's [1, 2.5]; head=towers, a
+# head per tower, needs backbone=towers)
+# The default: one network over the paper's 1.6 m cube and a 4 m cube around each keypoint (data.patch.scales),
+# 3000 steps (conf/trainer/cpu.yaml); experiment=paper uses the paper's patch and schedule.
 # _self_ first, experiment last: an experiment overrides everything here and in the groups.
 defaults:
   - _self_

@@ -22,11 +22,11 @@ from pathlib import Path
 
 import lightning as L
 import numpy as np
-from torch.utils.data import DataLoader
+from torch.utils.data import DataLoader, Dataset
 
 from datamodules.augment import AugmentParams
 from datamodules.cache import DEFAULT_CACHE, clear_temporaries, config_hash, load_arrays, save_arrays, write_json
-from datamodules.datasets import FixedPairs, PatchStore, TrainPairs
+from datamodules.datasets import FixedPairs, PairPatches, PatchStore, TrainPairs
 from datamodules.errors import DataError
 from datamodules.extraction import EXTRACTION_VERSION
 from datamodules.keypoints import KeypointParams
@@ -293,11 +293,14 @@ class PatchPairDataModule(L.LightningDataModule):
                                     if split == "train"
                                     else FixedPairs(store, arrays["pairs"], arrays["labels"]))
 
-    def _loader(self, split: str, shuffle: bool) -> DataLoader:
+    def _dataset(self, split: str) -> Dataset:
         if split not in self.datasets:
             raise DataError(f"data.sequences.{split}: no {split} data in this config (no sequences or no "
                             "tracks); give it sequences")
-        return DataLoader(self.datasets[split], batch_size=self.batch_size if shuffle else self.eval_batch_size,
+        return self.datasets[split]
+
+    def _loader(self, split: str, shuffle: bool) -> DataLoader:
+        return DataLoader(self._dataset(split), batch_size=self.batch_size if shuffle else self.eval_batch_size,
                           shuffle=shuffle,
                           num_workers=self.num_workers, persistent_workers=self.num_workers > 0,
                           drop_last=shuffle)
@@ -309,7 +312,9 @@ class PatchPairDataModule(L.LightningDataModule):
         return self._loader("val", shuffle=False)
 
     def test_dataloader(self) -> DataLoader:
-        return self._loader("test", shuffle=False)
+        """The test pairs' patches, each once (`PairPatches`): the model scores the pairs after describing them."""
+        return DataLoader(PairPatches([self._dataset("test")]), batch_size=self.eval_batch_size,
+                          num_workers=self.num_workers)
 
 
 def _concat(parts: list[dict[str, np.ndarray]]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -131,3 +131,44 @@ class FixedPairs(Dataset):
     def __getitem__(self, n: int):
         patches = self.store[self.pairs[n]]
         return patches[:1], patches[1:], torch.tensor([int(self.labels[n])])
+
+
+class PairPatches(Dataset):
+    """The patches of fixed pair sets, each once: item n is (patch n (C, R, R), n); `pairs` (P, 2) index the
+    items and `labels` (P,) are the sets' pairs one after another. A test describes each patch once and
+    scores the pairs from the descriptors: the simulated test's 100,000 pairs hold ~10,000 patches. Items
+    come in the order the pairs first name them, so the first batches complete the first (shuffled,
+    balanced) pairs, as `limit_test_batches` or `fast_dev_run` need."""
+
+    def __init__(self, sets: list[FixedPairs]):
+        self.stores = [s.store for s in sets]
+        self.rows, pairs, start = [], [], 0
+        for s in sets:
+            rows, first, inverse = np.unique(s.pairs, return_index=True, return_inverse=True)
+            order = np.argsort(first)
+            rank = np.empty_like(order)
+            rank[order] = np.arange(len(order))
+            self.rows.append(rows[order])
+            pairs.append(rank[inverse].reshape(s.pairs.shape) + start)
+            start += len(rows)
+        self.ends = np.cumsum([len(r) for r in self.rows])
+        self.pairs = np.concatenate(pairs).astype(np.int64)
+        self.labels = np.concatenate([s.labels for s in sets])
+
+    def __len__(self) -> int:
+        return int(self.ends[-1])
+
+    def __getitem__(self, n: int):
+        return self.__getitems__([n])[0]
+
+    def __getitems__(self, items: list[int]) -> list[tuple[torch.Tensor, int]]:
+        """A DataLoader batch at once: one store read per set."""
+        n = np.asarray(items, np.int64)
+        part = np.searchsorted(self.ends, n, side="right")
+        out: list = [None] * len(n)
+        for p in np.unique(part):
+            where = np.flatnonzero(part == p)
+            local = n[where] - (self.ends[p - 1] if p else 0)
+            for k, patch in zip(where, self.stores[p][self.rows[p][local]]):
+                out[k] = (patch, int(n[k]))
+        return out

@@ -21,6 +21,7 @@ import torch
 from torch.utils.data import ConcatDataset, DataLoader, Sampler
 
 from datamodules.datamodule import SPLITS, PatchPairDataModule
+from datamodules.datasets import PairPatches
 from datamodules.errors import DataError
 
 
@@ -108,14 +109,13 @@ class MixDataModule(L.LightningDataModule):
                           num_workers=self.num_workers, persistent_workers=self.num_workers > 0, drop_last=True)
 
     def val_dataloader(self) -> DataLoader:
-        return self._eval_loader("val")
+        return DataLoader(self._dataset("val"), batch_size=self.eval_batch_size, num_workers=self.num_workers,
+                          persistent_workers=self.num_workers > 0)
 
     def test_dataloader(self) -> DataLoader:
-        return self._eval_loader("test")
-
-    def _eval_loader(self, split: str) -> DataLoader:
-        return DataLoader(self._dataset(split), batch_size=self.eval_batch_size, num_workers=self.num_workers,
-                          persistent_workers=self.num_workers > 0)
+        """Every part's test patches, each once (`PairPatches`), as `PatchPairDataModule.test_dataloader`."""
+        return DataLoader(PairPatches(self._dataset("test").datasets), batch_size=self.eval_batch_size,
+                          num_workers=self.num_workers)
 
     def _dataset(self, split: str) -> ConcatDataset:
         if split not in self.datasets:

@@ -12,7 +12,7 @@ The gate trades label precision for tracks. Share of positive pairs whose noise-
 within 0.2 m (simulated HDL-64E, seeds 2000-2001, 4 windows), and tracks per keypoint: gate 0.2 m without
 the agreement check 95.4 % (66 %); with it: 0.2 m 98.0 % (59 %), 0.15 m 99.1 % (52 %), 0.1 m 99.5 % (38 %).
 Evaluation labels must be right, training data plentiful: validation and test tracks use `eval_radius`
-(0.1 m), training tracks `radius` (0.2 m). Trained on 0.1 m tracks, the `make train` model scored worse
+(0.1 m), training tracks `radius` (0.2 m). Trained on 0.1 m tracks, the 1.6 m `make train` model scored worse
 on real scans (FPR95 4.99 % vs 4.12 % on the shared HDL-64E drive, 5.50 % vs 4.27 % on the HDL-32E pair):
 fewer positives, and none with the sampling offsets that real keypoints have.
 """

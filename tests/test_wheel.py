@@ -30,7 +30,8 @@ def test_the_installed_wheel_trains_evaluates_and_describes(tmp_path):
     cache = f"paths.cache_dir={tmp_path / 'cache'}"
     run("-m", "zoo.train", *TINY_DATA, *SHORT, cache, "hydra.run.dir=train")
     run("-m", "zoo.eval", *TINY_DATA, cache, "ckpts=[train]", "handcrafted=[fpfh]", "max_pairs=100", "hydra.run.dir=eval")
-    assert set(json.loads((cwd / "eval" / "metrics.json").read_text())) >= {"fpr95/DenseNet+MetricHead", "fpr95/FPFH"}
+    names = {"fpr95/DenseNet+MetricHead (1.6+4 m cubes)", "fpr95/FPFH"}  # the default model, named with its cubes
+    assert set(json.loads((cwd / "eval" / "metrics.json").read_text())) >= names
     out = run("-c", "from zoo import Descriptor; from datamodules.scans.synthetic.sequence import SyntheticSequence;"
               "d = Descriptor.load('train'); print(d.describe(SyntheticSequence('hdl64e', seed=3, frames=1)[0])"
               ".descriptors.shape[1])")

@@ -5,8 +5,8 @@ the members' descriptors side by side, and a pair's score is the sum of the memb
 heads that is the sum of their logit differences (their odds multiplied); members should score on
 comparable scales, so mix metric and hinge heads, or learned and handcrafted ones, with care.
 Members that see different context err on different pairs: on the shared real HDL-64E drive, the
-`make train` model (1.6 m cube) and the same recipe with `data.patch.cube_size=2.4` score 1.5 % and
-1.9 % FPR95 alone and 1.1 % together (README, "Two cube sizes").
+1.6 m model (`'data.patch.scales=[1]'`) and the same recipe with `data.patch.cube_size=2.4` score 1.5 % and
+1.9 % FPR95 alone and 1.1 % together (README, "Cube sizes").
 """
 from __future__ import annotations
 

@@ -21,6 +21,7 @@ from torch import nn
 from torchmetrics import MinMetric
 from torchmetrics.classification import BinaryAUROC, BinaryROC
 
+from datamodules.datasets import PairPatches
 from datamodules.errors import DataError
 from datamodules.params import config_params
 from datamodules.patches import CHANNELS, PatchParams, channel_names
@@ -29,6 +30,7 @@ from zoo.mining import MiningParams, hard_negative_loss
 from zoo.plots import patch_pairs_figure, roc_figure
 from zoo.registry import BACKBONES, HEADS
 
+TEST_SCORE_PAIRS = 16384  # test pairs scored at once from the descriptors: bounds memory
 OPTIM_CLASSES = {"optimizer": (torch.optim, torch.optim.Optimizer),
                  "scheduler": (torch.optim.lr_scheduler, torch.optim.lr_scheduler.LRScheduler)}
 
@@ -83,6 +85,7 @@ class DescriptorModule(L.LightningModule):
         self.val_auc, self.test_auc = BinaryAUROC(), BinaryAUROC()
         self.val_roc, self.test_roc = BinaryROC(), BinaryROC()
         self.test_curve: tuple[np.ndarray, np.ndarray] | None = None
+        self._test_descriptors: list[tuple[torch.Tensor, torch.Tensor]] = []  # (item index, descriptors) per batch
         self.val_fpr95_best = MinMetric()
         self._figure_batch: tuple | None = None
         self.to(memory_format=torch.channels_last)  # ~1.4x faster convolutions on CPU
@@ -185,17 +188,50 @@ class DescriptorModule(L.LightningModule):
         auc.update(scores.sigmoid(), y)
         roc.update(scores.sigmoid(), y)
 
+    def on_test_epoch_start(self) -> None:
+        dataset = self.trainer.test_dataloaders.dataset
+        if not isinstance(dataset, PairPatches):
+            raise DataError(f"test data {type(dataset).__name__}: the test loop describes each patch once and "
+                            "needs datamodules.datasets.PairPatches (items: patch, index; with .pairs, .labels)")
+        self._test_descriptors = []
+
     def test_step(self, batch, batch_idx: int) -> None:
-        loss, scores, y = self._step(batch)
-        self.log("test/loss", loss, batch_size=len(y), sync_dist=True)
-        self._update((self.test_fpr95, self.test_auc, self.test_roc), scores, y)
+        """Describe a batch of the test pairs' patches (`datamodules.datasets.PairPatches`: each patch once);
+        the pairs are scored at the epoch's end."""
+        patches, index = batch
+        self._test_descriptors.append((index, self.embed(patches)))
 
     def on_test_epoch_end(self) -> None:
+        pairs, labels, items = self._test_pairs()
+        index = torch.cat([i for i, _ in self._test_descriptors])
+        descriptors = torch.cat([d for _, d in self._test_descriptors]).float()  # scored outside autocast
+        self._test_descriptors = []
+        if self.trainer.world_size > 1:  # every rank's patches (a DistributedSampler gives each as many)
+            index, descriptors = self.all_gather(index).flatten(0, 1), self.all_gather(descriptors).flatten(0, 1)
+        table = descriptors.new_zeros(items, descriptors.shape[1])
+        described = torch.zeros(items, dtype=torch.bool, device=table.device)
+        table[index], described[index] = descriptors, True
+        rank, ranks = self.global_rank, self.trainer.world_size  # each rank scores its share of the pairs
+        keep = described[pairs].all(1) & (torch.arange(len(pairs), device=pairs.device) % ranks == rank)
+        pairs, labels = pairs[keep], labels[keep]  # all pairs, unless limit_test_batches left patches out
+        loss = 0.0
+        for start in range(0, len(pairs), TEST_SCORE_PAIRS):
+            a, b = table[pairs[start:start + TEST_SCORE_PAIRS]].unbind(1)
+            y = labels[start:start + TEST_SCORE_PAIRS]
+            loss = loss + self.head.loss(a, b, y) * len(y)
+            self._update((self.test_fpr95, self.test_auc, self.test_roc), self.head.score(a, b).float(), y)
+        self.log("test/loss", loss / max(1, len(pairs)), sync_dist=True)
         self.log_dict({"test/fpr95": self.test_fpr95.compute(), "test/auc": self.test_auc.compute()}, sync_dist=True)
         fpr, tpr, _ = self.test_roc.compute()
         self.test_curve = (fpr.cpu().numpy(), tpr.cpu().numpy())
         for metric in (self.test_fpr95, self.test_auc, self.test_roc):
             metric.reset()
+
+    def _test_pairs(self) -> tuple[torch.Tensor, torch.Tensor, int]:
+        """The pairs (P, 2) over the test dataset's items, their labels (P,) and the item count."""
+        dataset = self.trainer.test_dataloaders.dataset
+        return (torch.as_tensor(dataset.pairs, device=self.device),
+                torch.as_tensor(dataset.labels, device=self.device).long(), len(dataset))
 
     def configure_optimizers(self):
         if self.hparams.optimizer is None:

@@ -1,5 +1,5 @@
 # One tower per scale of a multi-scale patch (zoo/backbones/towers.py), trained jointly; needs two or more
-# scales: backbone=towers 'data.patch.scales=[1,1.5]'. Another tower: backbone.tower.name=resnet8.
+# scales, as the default's [1, 2.5] (1.6 + 4 m). Another tower: backbone.tower.name=resnet8.
 name: towers     # zoo.registry.BACKBONES
 tower:           # a backbone's config, as in conf/backbone/ (here the DenseNet's defaults)
   name: densenet

@@ -22,7 +22,7 @@ patch:
   resolution: 64
   frame: view          # view | sensor
   grid_factor: 1.0     # pre-aggregation cells per patch voxel and axis (finer = closer to exact); 0 = exact
-  scales: [1.0]        # cube edges as multiples of cube_size, (depth, intensity) each: [1.0, 1.5] = 1.6 + 2.4 m
+  scales: [1.0, 2.5]   # cube edges as multiples of cube_size, (depth, intensity) each: the paper's 1.6 m and a 4 m cube
 augment:               # training patches only, at load time (datamodules/augment.py); all 0 = off
   dropout: 0.3         # up to this share of occupied voxels emptied
   range_noise: 0.02    # depth noise std (m)

@@ -4,6 +4,8 @@
 # python -m zoo.train experiment=paper [trainer=gpu]
 data:
   batch_size: 32
+  patch:
+    scales: [1.0]  # the paper's patch: the 1.6 m cube alone
   augment: {dropout: 0.0, range_noise: 0.0, intensity_gain: 0.0, jitter: 0.0}   # the paper has none
 trainer:
   max_epochs: 5

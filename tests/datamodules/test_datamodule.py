@@ -9,7 +9,7 @@ from hydra.utils import instantiate
 
 from datamodules import datamodule
 from datamodules.datamodule import PatchPairDataModule
-from datamodules.datasets import PatchStore
+from datamodules.datasets import PairPatches, PatchStore
 from datamodules.errors import DataError
 from datamodules.patches import PatchParams
 from datamodules.scans.synthetic.sequence import SyntheticSequence
@@ -76,9 +76,25 @@ def test_pairs_follow_tracks_and_distance(prepared):
 def test_fixed_test_set_is_half_matching_and_from_test_sequences(prepared):
     labels = prepared.pair_arrays("test")["labels"]
     assert len(labels) == 400 and labels.sum() == 200
-    a, b, y = next(iter(prepared.test_dataloader()))
-    assert a.shape == (16, 1, 2, 64, 64) and y.shape == (16, 1)
     assert prepared.stats["test"]["sequences"] == 1
+
+
+def test_the_test_loader_gives_each_patch_of_the_test_pairs_once(prepared):
+    fixed = prepared.datasets["test"]
+    patches, index = next(iter(prepared.test_dataloader()))
+    assert patches.shape == (16, 2, 64, 64) and index.tolist() == list(range(16))
+    items = prepared.test_dataloader().dataset
+    assert len(items) == len(np.unique(fixed.pairs)) < 2 * len(fixed)
+    assert np.array_equal(items.labels, fixed.labels)
+    for n in (0, 1, 57, len(fixed) - 1):  # pair n of the items is pair n of the fixed set
+        a, b, _ = fixed[n]
+        assert torch.equal(items[items.pairs[n, 0]][0], a[0]) and torch.equal(items[items.pairs[n, 1]][0], b[0])
+    first = (items.pairs < 16).all(1)  # the pairs the first batch completes: the first pairs, both labels
+    assert first[:8].all() and set(items.labels[first]) == {0, 1}
+    twice = PairPatches([fixed, fixed])  # sets one after another (data=mix): the second's items follow
+    assert len(twice) == 2 * len(items) and np.array_equal(twice.pairs[len(fixed):], items.pairs + len(items))
+    batch = twice.__getitems__([len(items) + 3, 3])
+    assert torch.equal(batch[0][0], batch[1][0]) and [i for _, i in batch] == [len(items) + 3, 3]
 
 
 def test_channels_are_selectable_without_new_extraction(prepared):
@@ -180,7 +196,7 @@ def test_hydra_config_instantiates_the_datamodule(tmp_path):
     assert str(err.value.__cause__).startswith("data.patch.cube_size: Value 'abc' of type 'str' could not be")
     dm.setup()
     a, b, y, *_ = next(iter(dm.train_dataloader()))
-    assert a.shape == (32, 2, 1, 64, 64)
+    assert a.shape == (32, 2, 2, 64, 64)  # the intensity of the default's two cubes
 
 
 def test_real_folder_with_estimated_poses(real_data, tmp_path):

@@ -105,7 +105,7 @@ def test_a_preset_of_one_source_is_refused_with_the_keys_it_sets(tmp_path):
     with pytest.raises(InstantiationException) as err:
         instantiate(cfg.data)
     assert isinstance(err.value.__cause__, DataError)
-    assert str(err.value.__cause__).startswith("data=mix takes no data.augment: settings of one source")
+    assert str(err.value.__cause__).startswith("data=mix takes no data.augment, data.patch: settings of one source")
 
 
 SIM_PART = ["data.parts.sim.source.frames=5", "data.parts.sim.keypoints.radius=1.5",
@@ -124,7 +124,7 @@ def test_training_on_a_simulated_and_a_real_part(real_data, tmp_path):
                    "data.parts.real.sequences.train=[]", "data.parts.real.sequences.val=[]",
                    f"data.parts.real.sequences.test=[{pair}]",
                    "data.num_workers=0", "data.batch_size=8", "trainer.max_steps=2", "trainer.val_check_interval=2",
-                   "trainer.limit_val_batches=1", "trainer.limit_test_batches=1",
+                   "trainer.limit_val_batches=1",
                    "callbacks.progress_bar.refresh_rate=0")
     metrics = train(cfg)  # trains on the simulated part, tests on the real one
     assert metrics["steps"] == 2 and np.isfinite(metrics["test/fpr95"])

@@ -32,6 +32,14 @@ def run(tmp_path_factory):
 
 
 @pytest.fixture(scope="module")
+def run16(tmp_path_factory):
+    """The same with the 1.6 m cube alone: the patch of checkpoints from before `data` was recorded."""
+    out = tmp_path_factory.mktemp("run16")
+    train(compose_train(tmp_path_factory.mktemp("cache"), out, *SHORT, "test=false", "data.patch.scales=[1]"))
+    return out
+
+
+@pytest.fixture(scope="module")
 def scans():
     seq = SyntheticSequence("hdl64e", seed=7, frames=2)
     return seq[0], seq[1]
@@ -48,7 +56,7 @@ def untrained(backbone: str, head: str, **patch) -> LearnedDescriptor:
 
 def test_load_describes_a_scan_reproducibly_with_the_recorded_definition(run, scans):
     d = Descriptor.load(run)  # a run directory: its checkpoints/best.ckpt
-    assert d.name == "DenseNet+MetricHead" and d.size == 256 and d.patch == PatchParams()
+    assert d.name == "DenseNet+MetricHead" and d.size == 256 and d.patch == PatchParams(scales=(1.0, 2.5))  # default
     assert d.keypoint_params == KeypointParams(radius=1.5, min_points=100)  # the TINY data config's sampling
     a, b = d.describe(scans[0]), d.describe(scans[0])
     assert isinstance(a, Features) and a.descriptors.shape == (len(a), 256) and len(a) > 50
@@ -194,7 +202,7 @@ def test_crafted_targets_in_a_checkpoint_are_refused(run, tmp_path, key, target)
     assert not (tmp_path / "written.npy").exists()
 
 
-def test_a_checkpoint_from_before_the_registry_loads_with_a_warning(run, tmp_path, scans):
+def test_a_checkpoint_from_before_the_registry_loads_with_a_warning(run16, tmp_path, scans):
     def old_style(hp):
         hp["backbone"] = {"_target_": "zoo.backbones.densenet.DenseNet", **{k: v for k, v in hp["backbone"].items()
                                                                             if k != "name"}}
@@ -202,11 +210,11 @@ def test_a_checkpoint_from_before_the_registry_loads_with_a_warning(run, tmp_pat
         del hp["data"]
 
     with pytest.warns(UserWarning) as caught:
-        old = Descriptor.load(_resave(run, tmp_path, old_style))
+        old = Descriptor.load(_resave(run16, tmp_path, old_style))
     messages = " | ".join(str(w.message) for w in caught)
     assert "written before checkpoints recorded their data; assuming patch {'cube_size': 1.6" in messages
     assert "trained on patches of extraction version 1, this code cuts version 2" in messages
-    new = Descriptor.load(run)
+    new = Descriptor.load(run16)
     keys = scans[0].points[::4000]
     with warnings.catch_warnings():
         warnings.simplefilter("error")

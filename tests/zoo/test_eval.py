@@ -14,6 +14,8 @@ from tests.zoo.test_train import SHORT, TINY_DATA
 from zoo.eval import check_patch
 from zoo.methods import checkpoint_files, method_name
 
+MODEL = "DenseNet+MetricHead (1.6+4 m cubes)"  # the default model, named with its patch's cubes
+
 
 def _run(module, *args):
     return subprocess.run([sys.executable, "-m", module, *args], cwd=REPO, capture_output=True, text=True,
@@ -71,7 +73,7 @@ def test_a_nested_list_of_checkpoints_is_evaluated_as_one_ensemble(trained, tmp_
                f"hydra.run.dir={out}")
     assert res.returncode == 0, res.stderr[-2000:]
     metrics = json.loads((out / "metrics.json").read_text())
-    single, ensemble = "DenseNet+MetricHead", "Ensemble[DenseNet+MetricHead, DenseNet+MetricHead]"
+    single, ensemble = MODEL, f"Ensemble[{MODEL}, {MODEL}]"
     # twice the same model: every score doubled, the same ranking
     assert metrics[f"fpr95/{ensemble}"] == metrics[f"fpr95/{single}"]
     assert metrics[f"auc/{ensemble}"] == pytest.approx(metrics[f"auc/{single}"], abs=1e-6)
@@ -93,7 +95,7 @@ def test_eval_on_a_tiny_generated_set_writes_all_its_files(handcrafted, trained,
                f"handcrafted=[{','.join(handcrafted).lower()}]", "max_pairs=200", f"hydra.run.dir={out}")
     assert res.returncode == 0, res.stderr[-2000:]
     metrics = json.loads((out / "metrics.json").read_text())
-    for name in ("DenseNet+MetricHead", *handcrafted):
+    for name in (MODEL, *handcrafted):
         assert 0.0 <= metrics[f"fpr95/{name}"] <= 1.0 and 0.0 <= metrics[f"auc/{name}"] <= 1.0
         # the overall rate is a weighted mean of the rates on horizontal-surface pairs and on the rest
         flat, other = metrics[f"fpr95_horizontal/{name}"], metrics[f"fpr95_other/{name}"]
@@ -105,7 +107,7 @@ def test_eval_on_a_tiny_generated_set_writes_all_its_files(handcrafted, trained,
     assert (out / "roc.png").stat().st_size > 10_000 and "| FPFH | 33 |" in report
     assert "both lie on a horizontal surface (|normal . z| > 0.9, normals within 0.5 m;" in report
     assert float(rows[-1]["fpr95_horizontal_percent"]) == pytest.approx(100 * flat)  # the last method's
-    assert f"\nCheckpoints: DenseNet+MetricHead `{run / 'checkpoints' / 'best.ckpt'}`.\n" in report
+    assert f"\nCheckpoints: {MODEL} `{run / 'checkpoints' / 'best.ckpt'}`.\n" in report
 
 
 def test_missing_or_foreign_checkpoint(tmp_path):

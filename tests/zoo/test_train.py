@@ -11,6 +11,8 @@ import torch
 from hydra import compose, initialize_config_dir
 from hydra.core.hydra_config import HydraConfig
 from hydra.errors import MissingConfigException
+from hydra.utils import instantiate
+from torchmetrics.functional.classification import binary_auroc
 
 from datamodules.errors import DataError
 from tests.conftest import REPO
@@ -23,7 +25,7 @@ TINY_DATA = ["data.source.frames=5", "data.sequences.train=[0]", "data.sequences
              "data.sequences.test=[2]", "data.pairs.test_pairs=256", "data.pairs.val_pairs=128",
              "data.keypoints.radius=1.5", "data.num_workers=0", "data.batch_size=8", "data.eval_batch_size=64"]
 SHORT = ["trainer.max_steps=4", "trainer.val_check_interval=2", "trainer.limit_val_batches=1",
-         "trainer.limit_test_batches=1", "trainer.enable_model_summary=false", "callbacks.progress_bar.refresh_rate=0"]
+         "trainer.enable_model_summary=false", "callbacks.progress_bar.refresh_rate=0"]
 
 
 @pytest.fixture(scope="module")
@@ -62,13 +64,34 @@ def _scores(module, dataset, n=128):
     return s, torch.cat(y)
 
 
+@pytest.mark.parametrize("precision", ["32-true", "bf16-mixed"])  # bf16: descriptors scored outside autocast
+def test_the_test_scores_every_pair_as_the_model_scores_it(cache, tmp_path, precision):
+    metrics = train(compose_train(cache, tmp_path, *SHORT, f"trainer.precision={precision}"))
+    dm = instantiate(compose_train(cache, tmp_path).data)
+    dm.setup()
+    fixed = dm.datasets["test"]  # each patch described once in the test loop; here each pair on its own
+    s, y = _scores(load_module(tmp_path / "checkpoints" / "best.ckpt"), fixed, n=len(fixed))
+    if precision == "32-true":
+        assert metrics["test/fpr95"] == pytest.approx(float(fpr_at_tpr(s, y)), abs=0.5 / (y == 0).sum().item())
+        assert metrics["test/auc"] == pytest.approx(float(binary_auroc(s.sigmoid(), y)), abs=1e-5)
+    else:
+        assert abs(metrics["test/auc"] - float(binary_auroc(s.sigmoid(), y))) < 0.02
+
+
+def test_a_test_limited_to_its_first_batch_scores_the_pairs_they_complete(cache, tmp_path):
+    trainer = L.Trainer(limit_test_batches=1, logger=False, enable_progress_bar=False, enable_model_summary=False)
+    dm = instantiate(compose_train(cache, tmp_path).data)  # 64 of the test patches
+    dm.setup()
+    module = build_module(compose_train(cache, tmp_path), dm.in_channels, list(dm.channels))
+    metrics = trainer.test(module, datamodule=dm, verbose=False)[0]
+    assert np.isfinite(metrics["test/fpr95"])  # positives among the pairs (their negatives: see test_datamodule)
+
+
 def test_a_few_hundred_steps_overfit_a_small_set(cache, tmp_path):
     cfg = compose_train(cache, tmp_path, "backbone=resnet8", "trainer.max_steps=400", "trainer.val_check_interval=400",
                         "trainer.limit_val_batches=1", "test=false", "data.batch_size=16",
                         "scheduler.max_lr=3e-3", "callbacks.progress_bar.refresh_rate=0",
                         "mining.weight=0")  # the pair loss alone, which it must bring down
-    from hydra.utils import instantiate
-
     dm = instantiate(cfg.data)
     dm.setup()
     fixed = dm.datasets["train"]
@@ -117,10 +140,11 @@ def test_checkpoint_reloads_to_identical_scores_and_refuses_other_models(cache, 
     assert (tmp_path / "roc.png").is_file() and "test FPR95" in (tmp_path / "report.md").read_text()
     a = load_module(tmp_path / "checkpoints" / "last.ckpt")
     b = load_module(tmp_path / "checkpoints" / "last.ckpt")
-    x, y = torch.rand(5, 2, 64, 64), torch.rand(5, 2, 64, 64)
+    channels = a.hparams.in_channels  # two per cube
+    x, y = torch.rand(5, channels, 64, 64), torch.rand(5, channels, 64, 64)
     with torch.no_grad():
         torch.testing.assert_close(a(x, y), b(x, y), rtol=0, atol=0)
-    other = build_module(compose_train(cache, tmp_path, "backbone=resnet8"), 2, ["depth", "intensity"])
+    other = build_module(compose_train(cache, tmp_path, "backbone=resnet8"), channels, ["depth", "intensity"])
     with pytest.raises(DataError, match=r"checkpoint of DenseNet\+MetricHead .* this run builds ResNet8\+MetricHead"):
         check_resume(tmp_path / "checkpoints" / "last.ckpt", other)
     with pytest.raises(DataError, match="checkpoint not found"):
@@ -203,11 +227,16 @@ def test_two_config_multirun(cache, tmp_path):
 @pytest.mark.slow
 @pytest.mark.parametrize("head", ["metric", "hinge"])  # hinge: DDP needs every parameter to get a gradient
 def test_two_process_ddp_on_cpu(cache, tmp_path, head):
-    res = _cli("trainer=ddp", f"head={head}", *TINY_DATA, *SHORT, "test=false", f"paths.cache_dir={cache}",
+    res = _cli("trainer=ddp", f"head={head}", *TINY_DATA, *SHORT, f"paths.cache_dir={cache}",
                f"hydra.run.dir={tmp_path}")
     assert res.returncode == 0, res.stderr[-3000:]
     assert sorted(p.name for p in (tmp_path / "checkpoints").glob("*.ckpt")) == ["best.ckpt", "last.ckpt"]
-    assert json.loads((tmp_path / "metrics.json").read_text())["steps"] == 4
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    assert metrics["steps"] == 4
+    dm = instantiate(compose_train(cache, tmp_path / "check").data)
+    dm.setup()  # the two ranks described half the test patches each and scored half the pairs each
+    s, y = _scores(load_module(tmp_path / "checkpoints" / "best.ckpt"), dm.datasets["test"], n=len(dm.datasets["test"]))
+    assert metrics["test/fpr95"] == pytest.approx(float(fpr_at_tpr(s, y)), abs=0.5 / (y == 0).sum().item())
 
 
 @pytest.mark.slow
