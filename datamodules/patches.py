@@ -1,4 +1,4 @@
-"""64x64x2 surface patches around keypoints, extracted for all keypoints of a scan at once.
+"""64x64x(2 x scales) surface patches around keypoints, extracted for all keypoints of a scan at once.
 
 A patch is the cube of edge `cube_size` centred on a keypoint, split into `resolution` x `resolution` x 1
 voxels along (right, up); the single voxel layer spans the whole cube along the depth axis.
@@ -13,7 +13,8 @@ mapped from [-cube/2, cube/2] to [0, 1]; `intensity` — mean intensity, in [0, 
 Scales (`scales`): the patch may hold the same keypoint at several cube edges (multiples of `cube_size`),
 one (depth, intensity) pair of channels per scale, in the order given: `[1.0, 1.5]` gives 4 channels, the
 1.6 m cube's then the 2.4 m cube's. Flat ground seen edge-on fills only a row or two of one cube; the
-larger cube adds the context that tells such spots apart. Keypoints' `min_points` count in `cube_size`.
+larger cube adds the context that tells such spots apart (the training config's default: `[1.0, 2.5]`,
+1.6 + 4 m; `PatchParams()` is the paper's single cube). Keypoints' `min_points` count in `cube_size`.
 Empty voxels: stored as code 0 in uint8 patches, where occupied voxels use codes 1..255 for [0, 1];
 decoded (`decode`) they read `EMPTY` = -1, outside the [0, 1] range of every occupied voxel, so a
 voxel holding a dark or zero-offset surface is never mistaken for an empty one.

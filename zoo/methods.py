@@ -32,7 +32,8 @@ def checkpoint_files(entries: list[str]) -> list[Path]:
 
 def method_name(d: Descriptor) -> str:
     """'DenseNet+MetricHead', with the channels where not both, the patch frame where not `view` and the
-    cubes where not the default single one; 'Ensemble[...]' of its members' names; a handcrafted one's name."""
+    cubes where not the paper's single 1.6 m one (the default's: 'DenseNet+MetricHead (1.6+4 m cubes)');
+    'Ensemble[...]' of its members' names; a handcrafted one's name."""
     if isinstance(d, Ensemble):
         return "Ensemble[" + ", ".join(method_name(m) for m in d.members) + "]"
     if d.patch is None:  # handcrafted

@@ -5,7 +5,7 @@ _convert_: all
 cache_dir: ${paths.cache_dir}
 channels: [depth, intensity]     # ablation: [depth] or [intensity]
 batch_size: 32        # training items (each a positive and a negative pair)
-eval_batch_size: 256  # validation / test pairs
+eval_batch_size: 256  # validation pairs / test patches (each described once)
 num_workers: 2         # DataLoader worker processes
 extract_workers: null  # processes extracting sequences at once; null: the cores (shared by a node's DDP ranks)
 storage: sparse        # cache patches as their occupied voxels (~5x smaller) or dense (datamodules/storage.py)
