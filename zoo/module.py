@@ -86,6 +86,7 @@ class DescriptorModule(L.LightningModule):
         self.val_roc, self.test_roc = BinaryROC(), BinaryROC()
         self.test_curve: tuple[np.ndarray, np.ndarray] | None = None
         self._test_descriptors: list[tuple[torch.Tensor, torch.Tensor]] = []  # (item index, descriptors) per batch
+        self._test_items: PairPatches | None = None  # the test dataset, set at the test epoch's start
         self.val_fpr95_best = MinMetric()
         self._figure_batch: tuple | None = None
         self.to(memory_format=torch.channels_last)  # ~1.4x faster convolutions on CPU
@@ -193,7 +194,7 @@ class DescriptorModule(L.LightningModule):
         if not isinstance(dataset, PairPatches):
             raise DataError(f"test data {type(dataset).__name__}: the test loop describes each patch once and "
                             "needs datamodules.datasets.PairPatches (items: patch, index; with .pairs, .labels)")
-        self._test_descriptors = []
+        self._test_items, self._test_descriptors = dataset, []
 
     def test_step(self, batch, batch_idx: int) -> None:
         """Describe a batch of the test pairs' patches (`datamodules.datasets.PairPatches`: each patch once);
@@ -202,7 +203,9 @@ class DescriptorModule(L.LightningModule):
         self._test_descriptors.append((index, self.embed(patches)))
 
     def on_test_epoch_end(self) -> None:
-        pairs, labels, items = self._test_pairs()
+        pairs = torch.as_tensor(self._test_items.pairs, device=self.device)
+        labels = torch.as_tensor(self._test_items.labels, device=self.device).long()
+        items = len(self._test_items)
         index = torch.cat([i for i, _ in self._test_descriptors])
         descriptors = torch.cat([d for _, d in self._test_descriptors]).float()  # scored outside autocast
         self._test_descriptors = []
@@ -226,12 +229,6 @@ class DescriptorModule(L.LightningModule):
         self.test_curve = (fpr.cpu().numpy(), tpr.cpu().numpy())
         for metric in (self.test_fpr95, self.test_auc, self.test_roc):
             metric.reset()
-
-    def _test_pairs(self) -> tuple[torch.Tensor, torch.Tensor, int]:
-        """The pairs (P, 2) over the test dataset's items, their labels (P,) and the item count."""
-        dataset = self.trainer.test_dataloaders.dataset
-        return (torch.as_tensor(dataset.pairs, device=self.device),
-                torch.as_tensor(dataset.labels, device=self.device).long(), len(dataset))
 
     def configure_optimizers(self):
         if self.hparams.optimizer is None:

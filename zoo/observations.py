@@ -17,10 +17,10 @@ from zoo.api import Descriptor
 from zoo.handcrafted.neighbourhoods import normals, point_indices
 
 
-def _frames(dm: PatchPairDataModule, observations: np.ndarray, split: str, desc: str
+def _frames(dm: PatchPairDataModule, observations: np.ndarray, split: str
             ) -> Iterator[tuple[Scan, np.ndarray, np.ndarray]]:
     """Each frame that sees some of `observations`: its scan, the positions in `observations` seen in it,
-    and the indices of their scan points. A progress bar per sequence, `desc` before its name."""
+    and the indices of their scan points. A progress bar per sequence."""
     store = dm.store(split)
     part = np.searchsorted(store.offsets, observations, side="right") - 1
     sequences = dm.build(split)
@@ -29,7 +29,7 @@ def _frames(dm: PatchPairDataModule, observations: np.ndarray, split: str, desc:
         arrays, _ = load_arrays(store.parts[p])  # the validated part the patches come from
         rows = observations[sel] - store.offsets[p]
         frames, world = arrays["frame"][rows], arrays["world"][rows].astype(np.float64)
-        for f in tqdm(np.unique(frames), desc=f"{desc} {sequences[p].name}", unit="frame", leave=False):
+        for f in tqdm(np.unique(frames), desc=f"describe {sequences[p].name}", unit="frame", leave=False):
             scan = sequences[p][int(f)]
             inv = np.linalg.inv(scan.pose)
             sensor_frame = world[frames == f] @ inv[:3, :3].T + inv[:3, 3]
@@ -45,7 +45,7 @@ def describe_observations(descriptors: dict[str, Descriptor], dm: PatchPairDataM
     out = {name: np.zeros((len(observations), d.size), np.float32) for name, d in descriptors.items()}
     seconds = dict.fromkeys(descriptors, 0.0)
     flat = None if surfaces is None else np.zeros(len(observations), bool)
-    for scan, here, index in _frames(dm, observations, split, "describe"):
+    for scan, here, index in _frames(dm, observations, split):
         if flat is not None:
             flat[here] = on_horizontal_surface(scan.points, index, **surfaces)
         keys = scan.points[index].astype(np.float64)
