@@ -4,6 +4,8 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 TORCH  := torch==2.13.0
+# make TORCH_INDEX=https://download.pytorch.org/whl/cpu: PyTorch's CPU wheel where pip's index gives a CUDA build
+TORCH_INDEX ?=
 
 .PHONY: train test test-slow bench clean-venv libusb
 
@@ -34,7 +36,7 @@ libusb:
 $(STAMP): pyproject.toml | libusb
 	test -d $(VENV) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
-	$(PY) -m pip install -q $(TORCH)
+	$(PY) -m pip install -q $(if $(TORCH_INDEX),--index-url $(TORCH_INDEX)) $(TORCH)
 	$(PY) -m pip install -q -e '.[dev,export,cluster]'
 	touch $(STAMP)
 
