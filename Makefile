@@ -4,7 +4,8 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 TORCH  := torch==2.13.0
-# make TORCH_INDEX=https://download.pytorch.org/whl/cpu: PyTorch's CPU wheel where pip's index gives a CUDA build
+# make TORCH_INDEX=https://download.pytorch.org/whl/cpu: PyTorch's CPU wheel where pip's index gives a CUDA
+# build (read when the venv is installed; make clean-venv first to change an existing one)
 TORCH_INDEX ?=
 
 .PHONY: train test test-slow bench clean-venv libusb
