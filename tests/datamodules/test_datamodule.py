@@ -199,6 +199,7 @@ def test_hydra_config_instantiates_the_datamodule(tmp_path):
     assert a.shape == (32, 2, 2, 64, 64)  # the intensity of the default's two cubes
 
 
+@pytest.mark.slow  # ICP and a pose graph over real frames: ~25 s on 2 cores
 def test_real_folder_with_estimated_poses(real_data, tmp_path):
     from datamodules.scans.folder import FolderSequence
 

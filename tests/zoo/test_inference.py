@@ -62,6 +62,7 @@ def test_descriptors_of_a_learned_descriptor_follow_its_precision():
     assert np.abs(bf16 - reference).max() > 0  # really in bf16
 
 
+@pytest.mark.slow  # torch.compile: ~20 s on 2 cores
 def test_the_compiled_graph_pads_short_batches_and_matches():
     module = trained_like("densenet", "metric")
     graph = inference_graph(module)
