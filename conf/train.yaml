@@ -1,4 +1,5 @@
-# python -m zoo.train [backbone=densenet|matchnet|resnet8] [head=metric|hinge] [data=...] [experiment=paper|long] (-m experiment=ablation)
+# python -m zoo.train [backbone=densenet|matchnet|resnet8] [head=metric|hinge] [data=...] [experiment=paper|long]
+#   (-m experiment=ablation: the ablation's three runs)
 # (backbone=towers, a network per cube, needs two or more scales, as the default's [1, 2.5]; head=towers, a
 # head per tower, needs backbone=towers)
 # The default: one network over the paper's 1.6 m cube and a 4 m cube around each keypoint (data.patch.scales),

@@ -64,7 +64,8 @@ def _scores(module, dataset, n=128):
     return s, torch.cat(y)
 
 
-@pytest.mark.parametrize("precision", ["32-true", pytest.param("bf16-mixed", marks=pytest.mark.slow)])  # bf16: descriptors scored outside autocast
+@pytest.mark.parametrize("precision",  # bf16: descriptors scored outside autocast
+                         ["32-true", pytest.param("bf16-mixed", marks=pytest.mark.slow)])
 def test_the_test_scores_every_pair_as_the_model_scores_it(cache, tmp_path, precision):
     metrics = train(compose_train(cache, tmp_path, *SHORT, f"trainer.precision={precision}"))
     dm = instantiate(compose_train(cache, tmp_path).data)
