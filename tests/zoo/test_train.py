@@ -88,8 +88,10 @@ def test_a_test_limited_to_its_first_batch_scores_the_pairs_they_complete(cache,
     assert np.isfinite(metrics["test/fpr95"])  # positives among the pairs (their negatives: see test_datamodule)
 
 
-def test_a_few_hundred_steps_overfit_a_small_set(cache, tmp_path):
-    cfg = compose_train(cache, tmp_path, "backbone=resnet8", "trainer.max_steps=400", "trainer.val_check_interval=400",
+# MatchNet: its metric head learned nothing before the BatchNorm of its descriptor (zoo/backbones/matchnet.py)
+@pytest.mark.parametrize("backbone", ["resnet8", pytest.param("matchnet", marks=pytest.mark.slow)])
+def test_a_few_hundred_steps_overfit_a_small_set(cache, tmp_path, backbone):
+    cfg = compose_train(cache, tmp_path, f"backbone={backbone}", "trainer.max_steps=400", "trainer.val_check_interval=400",
                         "trainer.limit_val_batches=1", "test=false", "data.batch_size=16",
                         "scheduler.max_lr=3e-3", "callbacks.progress_bar.refresh_rate=0",
                         "mining.weight=0")  # the pair loss alone, which it must bring down

@@ -1,7 +1,11 @@
 """MatchNet's feature tower (Han et al., CVPR 2015).
 
 conv7x7(24) pool conv5x5(64) pool conv3x3(96) conv3x3(96) conv3x3(64) pool, ReLU after every conv,
-3x3/2 max-pools. Input (B, C, 64, 64) -> descriptor (B, 4096) = 64 x 8 x 8.
+3x3/2 max-pools, then a BatchNorm of the descriptor (not in Han et al.). Input (B, C, 64, 64) ->
+descriptor (B, 4096) = 64 x 8 x 8. Without the BatchNorm, the metric head does not learn on these patches.
+Its 8192 inputs differ little from patch to patch (the tower has no normalisation and ends in a ReLU), so
+the pair loss stays at the value of a constant output. DenseNet and ResNet-8 feed it normalised features
+through their last 1x1 conv. The hinge head replaces `last`, BatchNorm included.
 """
 from __future__ import annotations
 
@@ -24,4 +28,4 @@ class MatchNet(Backbone):
 
         self.trunk = nn.Sequential(*conv(in_channels, 24, 7), pool(), *conv(24, 64, 5), pool(),
                                    *conv(64, 96, 3), *conv(96, 96, 3))
-        self.last = nn.Sequential(*conv(96, 64, 3), pool())
+        self.last = nn.Sequential(*conv(96, 64, 3), pool(), nn.BatchNorm2d(64))
