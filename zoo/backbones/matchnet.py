@@ -1,11 +1,12 @@
 """MatchNet's feature tower (Han et al., CVPR 2015).
 
 conv7x7(24) pool conv5x5(64) pool conv3x3(96) conv3x3(96) conv3x3(64) pool, ReLU after every conv,
-3x3/2 max-pools, then a BatchNorm of the descriptor (not in Han et al.). Input (B, C, 64, 64) ->
-descriptor (B, 4096) = 64 x 8 x 8. Without the BatchNorm, the metric head does not learn on these patches.
-Its 8192 inputs differ little from patch to patch (the tower has no normalisation and ends in a ReLU), so
-the pair loss stays at the value of a constant output. DenseNet and ResNet-8 feed it normalised features
-through their last 1x1 conv. The hinge head replaces `last`, BatchNorm included.
+3x3/2 max-pools, then a per-channel BatchNorm of the descriptor (not in Han et al.). Input
+(B, C, 64, 64) -> descriptor (B, 4096) = 64 x 8 x 8. Without the BatchNorm the metric head learned
+nothing on these patches: the tower, unnormalised and ending in a ReLU, gave descriptors that differed
+little from patch to patch (the head's first layer varied by 0.007 across pairs at an rms of 0.49), and
+the pair loss stayed at the value of a constant output. DenseNet and ResNet-8 end in a 1x1 conv of
+BN-ReLU features. The hinge head replaces `last`, BatchNorm included.
 """
 from __future__ import annotations
 
