@@ -3,7 +3,8 @@
 # (backbone=towers, a network per cube, needs two or more scales, as the default's [1, 2.5]; head=towers, a
 # head per tower, needs backbone=towers)
 # The default: one network over the paper's 1.6 m cube and a 4 m cube around each keypoint (data.patch.scales),
-# 3000 steps (conf/trainer/cpu.yaml); experiment=paper uses the paper's patch and schedule.
+# 2400 steps of 64 positive pairs with in-batch negatives (conf/trainer/cpu.yaml, data.negatives); experiment=paper
+# uses the paper's patch, random pairs and schedule.
 # _self_ first, experiment last: an experiment overrides everything here and in the groups.
 defaults:
   - _self_

@@ -26,7 +26,7 @@ from torch.utils.data import DataLoader, Dataset
 
 from datamodules.augment import AugmentParams
 from datamodules.cache import DEFAULT_CACHE, clear_temporaries, config_hash, load_arrays, save_arrays, write_json
-from datamodules.datasets import FixedPairs, PairPatches, PatchStore, TrainPairs
+from datamodules.datasets import NEGATIVES, FixedPairs, PairPatches, PatchStore, TrainPairs
 from datamodules.errors import DataError
 from datamodules.extraction import EXTRACTION_VERSION
 from datamodules.keypoints import KeypointParams
@@ -60,11 +60,14 @@ class PatchPairDataModule(L.LightningDataModule):
                  sequence_arg: str = "sequence", keypoints: dict | None = None, tracks: dict | None = None,
                  patch: dict | None = None, pairs: dict | None = None,
                  channels: tuple[str, ...] | list[str] = CHANNELS, cache_dir: str | Path | None = None,
-                 batch_size: int = 32, eval_batch_size: int = 256, num_workers: int = 2, name: str = "data",
-                 extract_workers: int | None = None, storage: str = "sparse", augment: dict | None = None, **info):
+                 batch_size: int = 64, eval_batch_size: int = 256, num_workers: int = 2, name: str = "data",
+                 extract_workers: int | None = None, storage: str = "sparse", augment: dict | None = None,
+                 negatives: str = "in_batch", **info):
         """`extract_workers`: processes extracting sequences at once (None: the cores, shared by the DDP
         processes of a node); `storage`: how the cache stores patches (`datamodules.storage`);
         `augment`: training-time augmentation (`datamodules.augment`, not part of the cache);
+        `negatives`: where the training batches' negative pairs come from, `in_batch` or `sampled`
+        (`TrainPairs`; not part of the cache either);
         `info`: descriptive keys of the data config (root, poses, layout), kept for reports."""
         super().__init__()
         self.source, self.sequence_arg, self.name, self.info = source, sequence_arg, name, info
@@ -74,6 +77,9 @@ class PatchPairDataModule(L.LightningDataModule):
         self.patch = config_params(PatchParams, patch or {}, "data.patch")
         self.pairs = config_params(PairParams, pairs or {}, "data.pairs")
         self.augment = config_params(AugmentParams, augment or {}, "data.augment")
+        if negatives not in NEGATIVES:
+            raise DataError(f"data.negatives={negatives}: choose one of {list(NEGATIVES)}")
+        self.negatives = negatives
         self.channels = tuple(channels)
         if not self.channels or any(c not in CHANNELS for c in self.channels):
             raise DataError(f"data.channels={list(self.channels)}: choose one or both of {list(CHANNELS)}")
@@ -289,7 +295,8 @@ class PatchPairDataModule(L.LightningDataModule):
             if self.stats.get(split, {}).get("tracks", 0) == 0:
                 continue
             store, arrays = self.store(split), self.pair_arrays(split)
-            self.datasets[split] = (TrainPairs(store, arrays["positives"], arrays["negatives"], self.augment)
+            self.datasets[split] = (TrainPairs(store, arrays["positives"], arrays["negatives"], self.augment,
+                                               self.negatives)
                                     if split == "train"
                                     else FixedPairs(store, arrays["pairs"], arrays["labels"]))
 

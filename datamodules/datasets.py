@@ -86,20 +86,30 @@ class PatchStore:
         return {**self.__dict__, "_maps": None, "_pid": None}
 
 
+NEGATIVES = ("in_batch", "sampled")  # config key data.negatives: where a training batch's negative pairs come from
+
+
 class TrainPairs(Dataset):
-    """Item n: negative pair n and positive pair n // neg_per_pos — every batch is balanced, and an
-    epoch is one pass over the negatives. Returns (a, b, label, place_a, place_b) with a, b (2, C, R, R),
-    label [1, 0] and each patch's place (2, 5) (`PatchStore.places`, for in-batch mining: `zoo.mining`);
-    each patch augmented on its own where `augment` is active (`datamodules.augment`)."""
+    """Training items, (a, b, label, place_a, place_b) with each patch's place (`PatchStore.places`, for
+    the model's in-batch negatives: `zoo.mining`), each patch augmented on its own where `augment` is
+    active (`datamodules.augment`). With `negatives`:
+
+    - `sampled`: item n is negative pair n and positive pair n // neg_per_pos, a, b (2, C, R, R) and label
+      [1, 0]: every batch is balanced, and an epoch is one pass over the negatives;
+    - `in_batch`: item n is positive pair n, a, b (1, C, R, R) and label [1]: an epoch is one pass over the
+      positives, and the model pairs patches of other items as negatives (`zoo.mining.shuffled_negatives`),
+      so every patch it describes belongs to a positive pair.
+    """
 
     def __init__(self, store: PatchStore, positives: np.ndarray, negatives: np.ndarray,
-                 augment: AugmentParams | None = None):
+                 augment: AugmentParams | None = None, negative_source: str = "in_batch"):
         self.store, self.positives, self.negatives = store, positives, negatives
         self.ratio = max(1, len(negatives) // max(1, len(positives)))
         self.augment = augment  # None: no augmentation
+        self.in_batch = negative_source == "in_batch"
 
     def __len__(self) -> int:
-        return len(self.negatives)
+        return len(self.positives) if self.in_batch else len(self.negatives)
 
     def __getitem__(self, n: int):
         return self.__getitems__([n])[0]
@@ -107,16 +117,20 @@ class TrainPairs(Dataset):
     def __getitems__(self, items: list[int]) -> list[tuple[torch.Tensor, ...]]:
         """A DataLoader batch at once: one store read and one augmentation for all its patches."""
         n = np.asarray(items, np.int64)
-        pos = self.positives[np.minimum(n // self.ratio, len(self.positives) - 1)]
-        neg = self.negatives[n]
-        index = np.stack([pos[:, 0], neg[:, 0], pos[:, 1], neg[:, 1]], 1).ravel()
+        if self.in_batch:
+            index = self.positives[n].ravel()  # a0, b0, a1, b1, ...
+        else:
+            pos = self.positives[np.minimum(n // self.ratio, len(self.positives) - 1)]
+            neg = self.negatives[n]
+            index = np.stack([pos[:, 0], neg[:, 0], pos[:, 1], neg[:, 1]], 1).ravel()
         patches = self.store[index]
         if self.augment is not None and self.augment.active:
             patches = augment(patches, self.store.channels, self.augment, self.store.patch.cubes)
-        patches = patches.view(len(n), 4, *patches.shape[1:])
-        places = torch.from_numpy(self.store.places(index)).view(len(n), 4, 5)
-        label = torch.tensor([1, 0])
-        return [(p[:2], p[2:], label, w[:2], w[2:]) for p, w in zip(patches, places)]
+        k = 1 if self.in_batch else 2  # pairs per item
+        patches = patches.view(len(n), 2 * k, *patches.shape[1:])
+        places = torch.from_numpy(self.store.places(index)).view(len(n), 2 * k, 5)
+        label = torch.tensor([1] if self.in_batch else [1, 0])
+        return [(p[:k], p[k:], label, w[:k], w[k:]) for p, w in zip(patches, places)]
 
 
 class FixedPairs(Dataset):

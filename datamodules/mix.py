@@ -29,7 +29,7 @@ class MixDataModule(L.LightningDataModule):
     """Parts by name, each a `PatchPairDataModule`; see the module docstring."""
 
     def __init__(self, parts: Mapping[str, PatchPairDataModule], weights: Mapping[str, float] | None = None,
-                 batch_size: int = 32, eval_batch_size: int = 256, num_workers: int = 2, name: str = "mix",
+                 batch_size: int = 64, eval_batch_size: int = 256, num_workers: int = 2, name: str = "mix",
                  **single_source):
         """`single_source`: keys of one source's data config given to the mix (as the experiment presets
         do), refused: they belong to a part."""
@@ -61,6 +61,9 @@ class MixDataModule(L.LightningDataModule):
             if part.channels != first[1].channels:
                 raise DataError(f"data.parts.{key}.channels={list(part.channels)}, but data.parts.{first[0]}."
                                 f"channels={list(first[1].channels)}: every part must give the same channels")
+            if part.negatives != first[1].negatives:
+                raise DataError(f"data.parts.{key}.negatives={part.negatives}, but data.parts.{first[0]}."
+                                f"negatives={first[1].negatives}: every part's items must be pairs of one kind")
         self.channels = first[1].channels
 
     @property

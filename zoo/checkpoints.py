@@ -104,12 +104,30 @@ def load_module(path: str | Path) -> DescriptorModule:
     state = ckpt["state_dict"]
     if not module.head.uses_last_conv:  # older hinge checkpoints kept the unused last conv
         state = {k: v for k, v in state.items() if not k.startswith("backbone.last.")}
-    try:
-        module.load_state_dict(state)
-    except RuntimeError as err:
-        raise DataError(f"{path}: weights do not fit its own model config ({module.name}):"
-                        f" {str(err).splitlines()[0]}") from None
+    check_weights(path, module, state)
+    module.load_state_dict(state)
     return module.eval()
+
+
+def _listed(keys: set[str] | list[str], at_most: int = 4) -> str:
+    keys = sorted(keys)
+    return ", ".join(keys[:at_most]) + (f" and {len(keys) - at_most} more" if len(keys) > at_most else "")
+
+
+def check_weights(path: Path, module: DescriptorModule, state: dict[str, torch.Tensor]) -> None:
+    """A checkpoint's weights must be those of the model its config builds: the same names and shapes. A
+    mismatch names the weights, as code that changed a model since its checkpoint was written causes it."""
+    own = module.state_dict()
+    missing, unexpected = own.keys() - state.keys(), state.keys() - own.keys()
+    shapes = [f"{k} {tuple(state[k].shape)} (model: {tuple(own[k].shape)})"
+              for k in sorted(own.keys() & state.keys()) if state[k].shape != own[k].shape]
+    problems = ([f"missing {_listed(missing)}"] if missing else []) + (
+        [f"not in the model {_listed(unexpected)}"] if unexpected else []) + (
+        [f"other shapes {_listed(shapes)}"] if shapes else [])
+    if problems:
+        raise DataError(f"{path}: weights do not fit its own model config ({module.name}): {'; '.join(problems)}. "
+                        "Its model's code has changed since the checkpoint was written (MatchNet, for one, "
+                        "gained a BatchNorm of its descriptor): retrain it, or load it with the zoo that trained it")
 
 
 def check_resume(path: str | Path, module: DescriptorModule) -> None:

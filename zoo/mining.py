@@ -1,6 +1,7 @@
-"""In-batch hard negatives (config key `mining`): for each patch of a positive pair, the patch of the same batch
-that the model scores as most alike among those of other places, trained on as a non-match beside the batch's
-own pairs — HardNet's hardest-in-batch mining, for any head through `Head.pairwise`.
+"""In-batch negatives. Hard ones (config key `mining`): for each patch of a positive pair, the patch of the same
+batch that the model scores as most alike among those of other places, trained on as a non-match beside the
+batch's own pairs — HardNet's hardest-in-batch mining, for any head through `Head.pairwise`. Random ones
+(`shuffled_negatives`): the negative pairs of batches of positive pairs alone (`data.negatives=in_batch`).
 
 "Other place": another track and either another sequence or a world point at least `min_distance` away (the
 rule of the random negatives, `data.pairs.negative_min_distance`). Without it the hardest "negative" of a patch
@@ -31,16 +32,36 @@ class MiningParams:
             raise DataError(f"mining: weight={self.weight} and min_distance={self.min_distance} must be >= 0")
 
 
+def other_places(a: torch.Tensor, b: torch.Tensor, min_distance: float) -> torch.Tensor:
+    """Whether places `a` (..., 5) and `b` (..., 5), broadcast against each other, are other places."""
+    same_track = a[..., 1] == b[..., 1]
+    same_sequence = a[..., 0] == b[..., 0]
+    near = (a[..., 2:].double() - b[..., 2:].double()).norm(dim=-1) < 1000.0 * min_distance
+    return ~(same_track | (same_sequence & near))
+
+
 def hardest_negatives(scores: torch.Tensor, anchors: torch.Tensor, candidates: torch.Tensor, min_distance: float
                       ) -> tuple[torch.Tensor, torch.Tensor]:
     """Rows of `scores` (A, N) and their best-scoring column among the candidates of other places, for the
     places `anchors` (A, 5) and `candidates` (N, 5). Anchors with no candidate of another place are left out."""
-    same_track = anchors[:, None, 1] == candidates[None, :, 1]
-    same_sequence = anchors[:, None, 0] == candidates[None, :, 0]
-    near = torch.cdist(anchors[:, 2:].double(), candidates[:, 2:].double()) < 1000.0 * min_distance
-    allowed = ~(same_track | (same_sequence & near))
+    allowed = other_places(anchors[:, None], candidates[None], min_distance)
     rows = allowed.any(1).nonzero().flatten()
     return rows, scores.masked_fill(~allowed, float("-inf"))[rows].argmax(1)
+
+
+def shuffled_negatives(places_a: torch.Tensor, places_b: torch.Tensor, min_distance: float
+                       ) -> tuple[torch.Tensor, torch.Tensor]:
+    """Random negative pairs within a batch of positive pairs (`data.negatives=in_batch`): item i's a with
+    the b of item i + s (wrapping; one random shift s in [1, B) per batch), where that is another place.
+    Returns the (a, b) item indices of the pairs kept, for the places `places_a`, `places_b` (B, 5)."""
+    items = len(places_a)
+    if items < 2:
+        return (torch.zeros(0, dtype=torch.long, device=places_a.device),) * 2
+    shift = int(torch.randint(1, items, ()))
+    rows = torch.arange(items, device=places_a.device)
+    cols = (rows + shift) % items
+    keep = other_places(places_a, places_b[cols], min_distance)
+    return rows[keep], cols[keep]
 
 
 def hard_negative_loss(head: Head, anchors: torch.Tensor, candidates: torch.Tensor, anchor_places: torch.Tensor,

@@ -26,7 +26,7 @@ from datamodules.errors import DataError
 from datamodules.params import config_params
 from datamodules.patches import CHANNELS, PatchParams, channel_names
 from zoo.metrics import FPR95
-from zoo.mining import MiningParams, hard_negative_loss
+from zoo.mining import MiningParams, hard_negative_loss, shuffled_negatives
 from zoo.plots import patch_pairs_figure, roc_figure
 from zoo.registry import BACKBONES, HEADS
 
@@ -127,13 +127,19 @@ class DescriptorModule(L.LightningModule):
 
     def training_step(self, batch, batch_idx: int) -> torch.Tensor:
         da, db, y = self._descriptors(batch)
-        loss = self.head.loss(da, db, y)
+        in_batch = bool((y == 1).all())  # positive pairs alone (data.negatives=in_batch): negatives from the batch
+        if (in_batch or self.mining.weight) and len(batch) < 5:
+            cause = "data.negatives=in_batch" if in_batch else f"mining.weight={self.mining.weight}"
+            raise DataError(f"{cause}: these training batches carry no places (a, b, label, place_a, place_b as "
+                            "datamodules.datasets.TrainPairs gives); set data.negatives=sampled and mining.weight=0")
+        if in_batch:
+            rows, cols = shuffled_negatives(batch[3].flatten(0, 1), batch[4].flatten(0, 1), self.mining.min_distance)
+            loss = self.head.loss(torch.cat([da, da[rows]]), torch.cat([db, db[cols]]),
+                                  torch.cat([y, y.new_zeros(len(rows))]))
+        else:
+            loss = self.head.loss(da, db, y)
         self.log("train/pair_loss", loss, batch_size=len(y))
         if self.mining.weight:
-            if len(batch) < 5:
-                raise DataError(f"mining.weight={self.mining.weight}: these training batches carry no places "
-                                "(a, b, label, place_a, place_b as datamodules.datasets.TrainPairs gives); "
-                                "set mining.weight=0")
             places = torch.cat([batch[3].flatten(0, 1), batch[4].flatten(0, 1)])
             positive = torch.cat([y, y]) == 1
             descriptors = torch.cat([da, db])

@@ -4,7 +4,9 @@ _target_: datamodules.datamodule.PatchPairDataModule
 _convert_: all
 cache_dir: ${paths.cache_dir}
 channels: [depth, intensity]     # ablation: [depth] or [intensity]
-batch_size: 32        # training items (each a positive and a negative pair)
+negatives: in_batch   # in_batch: training items are positive pairs, the model pairs patches of other items as
+                      # negatives; sampled: each item a positive and a random negative pair (datasets.TrainPairs)
+batch_size: 64        # training items: 128 patches a step (data.negatives=sampled: 32 give as many)
 eval_batch_size: 256  # validation pairs / test patches (each described once)
 num_workers: 2         # DataLoader worker processes
 extract_workers: null  # processes extracting sequences at once; null: the cores (shared by a node's DDP ranks)

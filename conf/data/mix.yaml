@@ -12,7 +12,7 @@ defaults:
 _target_: datamodules.mix.MixDataModule
 _convert_: all
 name: mix
-batch_size: 32        # these four apply to the mix; the parts' own loader settings are unused
+batch_size: 64        # these four apply to the mix; the parts' own loader settings are unused
 eval_batch_size: 256
 num_workers: 2
 weights:

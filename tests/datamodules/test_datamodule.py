@@ -27,7 +27,7 @@ def tiny(cache_dir, **kwargs) -> PatchPairDataModule:
 
 @pytest.fixture(scope="module")
 def prepared(tmp_path_factory):
-    dm = tiny(tmp_path_factory.mktemp("cache"))
+    dm = tiny(tmp_path_factory.mktemp("cache"), negatives="sampled")
     dm.prepare_data()
     dm.setup()
     return dm
@@ -45,6 +45,22 @@ def test_training_items_are_balanced_and_carry_their_places(prepared):
     *_, item_a, item_b = ds[n]
     for got, obs in ((item_a, [pos[0], neg[0]]), (item_b, [pos[1], neg[1]])):
         np.testing.assert_array_equal(got.numpy(), np.c_[np.zeros(2), track[obs], np.round(world[obs] * 1000)])
+
+
+def test_in_batch_training_items_are_positive_pairs_alone(prepared):
+    dm = tiny(prepared.cache_root.parent)  # the default; the same cache: not part of its key
+    dm.setup()
+    assert dm.cache_dir == prepared.cache_dir
+    a, b, y, place_a, place_b = next(iter(dm.train_dataloader()))
+    assert a.shape == b.shape == (8, 1, 2, 64, 64) and place_a.shape == place_b.shape == (8, 1, 5)
+    assert (y == 1).all()
+    ds = dm.datasets["train"]
+    assert len(ds) == len(ds.positives)  # an epoch is one pass over the positives
+    track = np.load(prepared.cache_dir / "train" / "000" / "track.npy")
+    *_, item_a, item_b = ds[13]
+    assert item_a[0, 1] == item_b[0, 1] == track[ds.positives[13, 0]] == track[ds.positives[13, 1]]
+    with pytest.raises(DataError, match=r"data.negatives=mined: choose one of \['in_batch', 'sampled'\]"):
+        tiny(prepared.cache_root.parent, negatives="mined")
 
 
 def test_places_of_several_sequences_get_their_own_sequence_and_track_ids(prepared):
@@ -117,7 +133,7 @@ def test_scales_add_channels_to_the_same_observations(prepared):
     np.testing.assert_array_equal(two.codes(index)[:, :2], one.codes(index))
     assert (two.codes(index)[:, 2:] > 0).sum() > (one.codes(index) > 0).sum()  # the larger cube holds more
     a, b, *_ = next(iter(scales.train_dataloader()))
-    assert a.shape == b.shape == (8, 2, 4, 64, 64)
+    assert a.shape == b.shape == (8, 1, 4, 64, 64)  # positive pairs (in_batch)
 
 
 def test_cache_dir_changes_with_the_extraction_version(tmp_path, monkeypatch):
@@ -196,7 +212,7 @@ def test_hydra_config_instantiates_the_datamodule(tmp_path):
     assert str(err.value.__cause__).startswith("data.patch.cube_size: Value 'abc' of type 'str' could not be")
     dm.setup()
     a, b, y, *_ = next(iter(dm.train_dataloader()))
-    assert a.shape == (32, 2, 2, 64, 64)  # the intensity of the default's two cubes
+    assert a.shape == (64, 1, 2, 64, 64)  # positive pairs; the intensity of the default's two cubes
 
 
 @pytest.mark.slow  # ICP and a pose graph over real frames: ~25 s on 2 cores

@@ -57,7 +57,7 @@ def test_training_items_follow_the_weights_not_the_sizes(tmp_path):
     drawn = np.concatenate([np.fromiter(loader.sampler, int) for _ in range(20)])
     assert abs((drawn < size_a).mean() - 0.75) < 0.03
     a, b, y, *_ = next(iter(loader))
-    assert a.shape == (8, 2, 2, 64, 64) and (y == np.array([1, 0])).all()
+    assert a.shape == (8, 1, 2, 64, 64) and (y == 1).all()  # positive pairs (data.negatives=in_batch)
     stores = [dm.parts[k].datasets["train"].store for k in "ab"]
     places = [store.places(np.arange(len(store))) for store in stores]
     assert (places[0][:, :2].max(0) < places[1][:, :2].min(0)).all()  # parts are other places
@@ -72,6 +72,8 @@ def test_parts_must_cut_the_same_patches(tmp_path):
         MixDataModule({"a": a, "b": b})
     with pytest.raises(DataError, match=r"data\.parts\.b\.channels"):
         MixDataModule({"a": a, "b": _part(tmp_path, (3, 4, 5), channels=["depth"])})
+    with pytest.raises(DataError, match=r"data\.parts\.b\.negatives=sampled, but data\.parts\.a\.negatives=in_batch"):
+        MixDataModule({"a": a, "b": _part(tmp_path, (3, 4, 5), negatives="sampled")})
     with pytest.raises(DataError, match=r"data\.weights names no part: \['c'\]"):
         MixDataModule({"a": a}, weights={"c": 1.0})
     with pytest.raises(DataError, match=r"weights must be >= 0"):
@@ -105,7 +107,7 @@ def test_a_preset_of_one_source_is_refused_with_the_keys_it_sets(tmp_path):
     with pytest.raises(InstantiationException) as err:
         instantiate(cfg.data)
     assert isinstance(err.value.__cause__, DataError)
-    assert str(err.value.__cause__).startswith("data=mix takes no data.augment, data.patch: settings of one source")
+    assert str(err.value.__cause__).startswith("data=mix takes no data.augment, data.negatives, data.patch: settings of one source")
 
 
 SIM_PART = ["data.parts.sim.source.frames=5", "data.parts.sim.keypoints.radius=1.5",

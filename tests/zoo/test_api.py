@@ -221,6 +221,20 @@ def test_a_checkpoint_from_before_the_registry_loads_with_a_warning(run16, tmp_p
         np.testing.assert_array_equal(old.describe(scans[0], keys).descriptors, new.describe(scans[0], keys).descriptors)
 
 
+def test_weights_that_do_not_fit_the_model_are_named(run, tmp_path):
+    ckpt = torch.load(run / "checkpoints" / "best.ckpt", weights_only=True)
+    state = ckpt["state_dict"]
+    del state["backbone.last.weight"], state["backbone.last.bias"]  # as an old MatchNet lacks its BatchNorm
+    state["head.classifier.0.weight"] = state["head.classifier.0.weight"][:, :100]
+    state["backbone.extra.weight"] = torch.zeros(1)
+    torch.save(ckpt, tmp_path / "changed.ckpt")
+    with pytest.raises(DataError, match=r"changed.ckpt: weights do not fit .*\(DenseNet\+MetricHead\): "
+                       r"missing backbone.last.bias, backbone.last.weight; not in the model backbone.extra.weight; "
+                       r"other shapes head.classifier.0.weight \(1024, 100\) \(model: \(1024, 512\)\)\. "
+                       r".*retrain it"):
+        Descriptor.load(tmp_path / "changed.ckpt")
+
+
 def test_multirun_directories_need_exactly_one_run(run, tmp_path):
     shutil.copytree(run / "checkpoints", tmp_path / "0" / "checkpoints")
     assert Descriptor.load(tmp_path).name == "DenseNet+MetricHead"

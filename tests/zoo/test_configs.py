@@ -61,7 +61,7 @@ def test_paper_and_default_schedules():
     assert (paper.trainer.max_epochs, paper.trainer.max_steps, paper.trainer.val_check_interval) == (5, -1, 0.25)
     assert paper.scheduler is None and paper.optimizer.lr == 1e-4
     default = _compose("train")
-    assert (default.trainer.max_epochs, default.trainer.max_steps, default.trainer.val_check_interval) == (1, 3000, 500)
+    assert (default.trainer.max_epochs, default.trainer.max_steps, default.trainer.val_check_interval) == (-1, 2400, 400)
     assert default.scheduler._target_ == "torch.optim.lr_scheduler.OneCycleLR"
     assert paper.mining.weight == 0 and dict(default.mining) == asdict(MiningParams())  # code defaults = config
     assert _compose("train", "experiment=ablation").hydra.sweeper.params["data.channels"].count("[") == 3

@@ -5,7 +5,7 @@ import torch
 from datamodules.errors import DataError
 from zoo.heads.hinge import HingeHead
 from zoo.heads.towers import TowersHead
-from zoo.mining import MiningParams, _hard_negative_loss, hard_negative_loss, hardest_negatives
+from zoo.mining import MiningParams, _hard_negative_loss, hard_negative_loss, hardest_negatives, shuffled_negatives
 from zoo.module import DescriptorModule
 
 # places: sequence, track, world x, y, z (mm)
@@ -32,6 +32,24 @@ def test_the_hardest_negative_is_the_best_scored_candidate_of_another_place():
 def test_an_anchor_without_a_candidate_of_another_place_is_left_out():
     rows, cols = hardest_negatives(torch.zeros(3, 1), ANCHORS, CANDIDATES[:1], min_distance=2.0)
     assert rows.tolist() == [1, 2] and cols.tolist() == [0, 0]
+
+
+def test_shuffled_negatives_pair_each_a_with_another_items_b_of_another_place():
+    # items' places: a and b of a positive pair share a track; item 3's b lies 1 m from item 0's a
+    places_a = torch.tensor([[0, 0, 0, 0, 0], [0, 1, 10_000, 0, 0], [0, 2, 20_000, 0, 0], [1, 3, 0, 0, 0]])
+    places_b = torch.tensor([[0, 0, 100, 0, 0], [0, 1, 10_100, 0, 0], [0, 2, 20_100, 0, 0], [0, 3, 1000, 0, 0]])
+    shifts = set()
+    for seed in range(20):
+        torch.manual_seed(seed)
+        rows, cols = shuffled_negatives(places_a, places_b, min_distance=2.0)
+        shift = {int(s) for s in (cols - rows) % 4}
+        assert len(shift) == 1 and 0 not in shift  # one shift per batch, never an item's own b
+        expected = [i for i in range(4) if not (i == 0 and (i + next(iter(shift))) % 4 == 3)]
+        assert rows.tolist() == expected  # all items but 0 when paired with item 3's b, 1 m away
+        shifts |= shift
+    assert shifts == {1, 2, 3}
+    none = shuffled_negatives(places_a[:1], places_b[:1], min_distance=2.0)
+    assert [len(x) for x in none] == [0, 0]
 
 
 def _descriptors():
@@ -101,6 +119,24 @@ def test_a_training_step_adds_the_weighted_loss_of_the_hardest_negatives_of_its_
     # hardest of another place: item 0's a -> item 1's negative a (0.3 away; its own negative a, 0.05 away,
     # lies 1 m off in the same sequence), item 0's b -> the same (0.2), item 1's a and b -> nothing within margin
     torch.testing.assert_close(mined - module.training_step(batch, 0), torch.tensor(0.5 * (0.7 + 0.8) / 4))
+
+
+def test_a_batch_of_positive_pairs_alone_trains_on_shuffled_negatives_too():
+    module = DescriptorModule({"name": "resnet8"}, {"name": "hinge", "margin": 1.0}, mining={"weight": 0.0})
+    module.log = lambda *args, **kwargs: None
+    module.embed = lambda x: x[:, 0, 0, :2]
+    a, b = torch.zeros(2, 1, 2, 64, 64), torch.zeros(2, 1, 2, 64, 64)
+    a[:, 0, 0, 0, :2] = torch.tensor([[0.0, 0.0], [5.0, 0.0]])
+    b[:, 0, 0, 0, :2] = torch.tensor([[0.0, 0.3], [0.0, 0.6]])  # item 1's b lies 0.6 from item 0's a
+    places = torch.tensor([[[0, 0, 0, 0, 0]], [[0, 1, 50_000, 0, 0]]])
+    batch = (a, b, torch.ones(2, 1, dtype=torch.long), places, places)
+    # two items: the shift is 1, so the negatives are (a0, b1) and (a1, b0)
+    head = module.head
+    da, db = a[:, 0, 0, 0, :2], b[:, 0, 0, 0, :2]
+    expected = head.loss(torch.cat([da, da]), torch.cat([db, db[[1, 0]]]), torch.tensor([1, 1, 0, 0]))
+    torch.testing.assert_close(module.training_step(batch, 0), expected)
+    with pytest.raises(DataError, match="data.negatives=in_batch: these training batches carry no places"):
+        module.training_step(batch[:3], 0)
 
 
 def test_a_head_per_tower_mines_each_towers_own_hardest_negatives():

@@ -89,13 +89,15 @@ def test_a_test_limited_to_its_first_batch_scores_the_pairs_they_complete(cache,
 
 
 # MatchNet: its metric head learned nothing before the BatchNorm of its descriptor (zoo/backbones/matchnet.py)
-@pytest.mark.parametrize("backbone", ["resnet8", pytest.param("matchnet", marks=pytest.mark.slow)])
-def test_a_few_hundred_steps_overfit_a_small_set(cache, tmp_path, backbone):
+@pytest.mark.parametrize("backbone, negatives", [("resnet8", "in_batch"), pytest.param("resnet8", "sampled", marks=pytest.mark.slow),
+                                                 pytest.param("matchnet", "sampled", marks=pytest.mark.slow)])
+def test_a_few_hundred_steps_overfit_a_small_set(cache, tmp_path, backbone, negatives):
+    items = 32 if negatives == "in_batch" else 16  # 64 patches a step either way
     cfg = compose_train(cache, tmp_path, f"backbone={backbone}", "trainer.max_steps=400", "trainer.val_check_interval=400",
-                        "trainer.limit_val_batches=1", "test=false", "data.batch_size=16",
-                        "scheduler.max_lr=3e-3", "callbacks.progress_bar.refresh_rate=0",
+                        "trainer.limit_val_batches=1", "test=false", f"data.batch_size={items}",
+                        f"data.negatives={negatives}", "scheduler.max_lr=3e-3", "callbacks.progress_bar.refresh_rate=0",
                         "mining.weight=0")  # the pair loss alone, which it must bring down
-    dm = instantiate(cfg.data)
+    dm = instantiate(cfg.data, negatives="sampled")  # scored on the training patches' positive and random pairs
     dm.setup()
     fixed = dm.datasets["train"]
     before = build_module(cfg, dm.in_channels, list(dm.channels))
@@ -113,7 +115,7 @@ def test_a_few_hundred_steps_overfit_a_small_set(cache, tmp_path, backbone):
 def test_training_items_carry_places_and_mining_raises_the_loss(cache, tmp_path):
     from hydra.utils import instantiate
 
-    cfg = compose_train(cache, tmp_path, "mining.weight=0.5")
+    cfg = compose_train(cache, tmp_path, "mining.weight=0.5", "data.negatives=sampled")
     dm = instantiate(cfg.data)
     dm.setup()
     a, b, y, place_a, place_b = next(iter(dm.train_dataloader()))
