@@ -35,4 +35,5 @@ scheduler:               # per step; null for a constant learning rate (as the p
   pct_start: 0.15
 mining:                  # in-batch hard negatives beside the pairs (zoo/mining.py); weight 0 = off
   weight: 1.0
-  min_distance: 2.0      # other places: another track, and another sequence or this far (m); keep in step with data.pairs.negative_min_distance
+  min_distance: 2.0      # other places: another track, and another sequence or this far (m), for the hard and the
+                         # in-batch negatives (data.negatives=in_batch); keep in step with data.pairs.negative_min_distance

@@ -313,6 +313,10 @@ class PatchPairDataModule(L.LightningDataModule):
                           drop_last=shuffle)
 
     def train_dataloader(self) -> DataLoader:
+        items = len(self._dataset("train"))
+        if items < self.batch_size:  # drop_last: no batch at all
+            raise DataError(f"data.sequences.train gives {items} training items ({self.negatives} negatives), fewer "
+                            f"than data.batch_size={self.batch_size}: give more sequences or a smaller batch")
         return self._loader("train", shuffle=True)
 
     def val_dataloader(self) -> DataLoader:

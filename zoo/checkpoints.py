@@ -114,7 +114,7 @@ def _listed(keys: set[str] | list[str], at_most: int = 4) -> str:
     return ", ".join(keys[:at_most]) + (f" and {len(keys) - at_most} more" if len(keys) > at_most else "")
 
 
-def check_weights(path: Path, module: DescriptorModule, state: dict[str, torch.Tensor]) -> None:
+def check_weights(path: str | Path, module: DescriptorModule, state: dict[str, torch.Tensor]) -> None:
     """A checkpoint's weights must be those of the model its config builds: the same names and shapes. A
     mismatch names the weights, as code that changed a model since its checkpoint was written causes it."""
     own = module.state_dict()
@@ -126,7 +126,7 @@ def check_weights(path: Path, module: DescriptorModule, state: dict[str, torch.T
         [f"other shapes {_listed(shapes)}"] if shapes else [])
     if problems:
         raise DataError(f"{path}: weights do not fit its own model config ({module.name}): {'; '.join(problems)}. "
-                        "Its model's code has changed since the checkpoint was written (MatchNet, for one, "
+                        "Probably its model's code has changed since the checkpoint was written (MatchNet, for one, "
                         "gained a BatchNorm of its descriptor): retrain it, or load it with the zoo that trained it")
 
 

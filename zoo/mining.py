@@ -4,9 +4,10 @@ batch's own pairs — HardNet's hardest-in-batch mining, for any head through `H
 (`shuffled_negatives`): the negative pairs of batches of positive pairs alone (`data.negatives=in_batch`).
 
 "Other place": another track and either another sequence or a world point at least `min_distance` away (the
-rule of the random negatives, `data.pairs.negative_min_distance`). Without it the hardest "negative" of a patch
-is often the same spot seen again (its positive partner, or another track of an overlapping window): a wrong
-label. Places are `datamodules.datasets.PatchStore.places` rows: sequence, track, world point (mm).
+rule of the random negatives, `data.pairs.negative_min_distance`, and of `shuffled_negatives`). Without it the
+hardest "negative" of a patch is often the same spot seen again (its positive partner, or another track of an
+overlapping window): a wrong label. Places are `datamodules.datasets.PatchStore.places` rows: sequence, track,
+world point (mm).
 """
 from __future__ import annotations
 

@@ -127,7 +127,7 @@ class DescriptorModule(L.LightningModule):
 
     def training_step(self, batch, batch_idx: int) -> torch.Tensor:
         da, db, y = self._descriptors(batch)
-        in_batch = bool((y == 1).all())  # positive pairs alone (data.negatives=in_batch): negatives from the batch
+        in_batch = batch[2].shape[-1] == 1  # items of one positive pair (data.negatives=in_batch): negatives from here
         if (in_batch or self.mining.weight) and len(batch) < 5:
             cause = "data.negatives=in_batch" if in_batch else f"mining.weight={self.mining.weight}"
             raise DataError(f"{cause}: these training batches carry no places (a, b, label, place_a, place_b as "

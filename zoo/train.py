@@ -19,6 +19,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from datamodules.configs import CONFIG_DIR
 from datamodules.datamodule import PatchPairDataModule
+from datamodules.errors import DataError
 from datamodules.mix import MixDataModule
 from zoo.app import clean_errors, write_outputs
 from zoo.checkpoints import check_resume
@@ -37,8 +38,24 @@ def build_module(cfg: DictConfig, in_channels: int, channels: list[str], data: d
                             data=data, mining=plain(cfg.get("mining")))
 
 
+def check_schedule(trainer: DictConfig) -> None:
+    """Steps after the last validation would be neither validated nor checkpointed: with validation every
+    `val_check_interval` steps across epochs, `max_steps` must be a multiple of it."""
+    steps, every = trainer.get("max_steps", -1), trainer.get("val_check_interval")
+    if trainer.get("check_val_every_n_epoch", 1) is None and isinstance(every, int) and steps > 0 and steps % every:
+        raise DataError(f"trainer.max_steps={steps} is not a multiple of trainer.val_check_interval={every}: the "
+                        f"last {steps % every} steps would never be validated or saved; make it one (e.g. "
+                        f"trainer.val_check_interval={_divisor(steps, every)})")
+
+
+def _divisor(steps: int, near: int) -> int:
+    """The divisor of `steps` closest to `near`."""
+    return min((d for d in range(1, steps + 1) if steps % d == 0), key=lambda d: abs(d - near))
+
+
 def train(cfg: DictConfig) -> dict[str, float]:
     """Fit and test as configured; returns the metrics written to metrics.json."""
+    check_schedule(cfg.trainer)
     L.seed_everything(cfg.seed, workers=True)
     run_dir = Path(cfg.paths.output_dir)
     dm: PatchPairDataModule | MixDataModule = instantiate(cfg.data)

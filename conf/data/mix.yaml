@@ -12,7 +12,8 @@ defaults:
 _target_: datamodules.mix.MixDataModule
 _convert_: all
 name: mix
-batch_size: 64        # these four apply to the mix; the parts' own loader settings are unused
+batch_size: 64        # these four apply to the mix; the parts' own loader settings are unused (random pairs:
+                      # data.parts.<part>.negatives=sampled for every part and batch_size 32)
 eval_batch_size: 256
 num_workers: 2
 weights:

@@ -59,6 +59,11 @@ def test_in_batch_training_items_are_positive_pairs_alone(prepared):
     track = np.load(prepared.cache_dir / "train" / "000" / "track.npy")
     *_, item_a, item_b = ds[13]
     assert item_a[0, 1] == item_b[0, 1] == track[ds.positives[13, 0]] == track[ds.positives[13, 1]]
+    few = tiny(prepared.cache_root.parent, batch_size=len(ds) + 1)
+    few.setup()
+    with pytest.raises(DataError, match=rf"gives {len(ds)} training items \(in_batch negatives\), fewer than "
+                                        rf"data.batch_size={len(ds) + 1}"):
+        few.train_dataloader()
     with pytest.raises(DataError, match=r"data.negatives=mined: choose one of \['in_batch', 'sampled'\]"):
         tiny(prepared.cache_root.parent, negatives="mined")
 

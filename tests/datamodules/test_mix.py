@@ -107,7 +107,8 @@ def test_a_preset_of_one_source_is_refused_with_the_keys_it_sets(tmp_path):
     with pytest.raises(InstantiationException) as err:
         instantiate(cfg.data)
     assert isinstance(err.value.__cause__, DataError)
-    assert str(err.value.__cause__).startswith("data=mix takes no data.augment, data.negatives, data.patch: settings of one source")
+    assert str(err.value.__cause__).startswith("data=mix takes no data.augment, data.negatives, data.patch: settings "
+                                               "of one source")
 
 
 SIM_PART = ["data.parts.sim.source.frames=5", "data.parts.sim.keypoints.radius=1.5",

@@ -224,7 +224,7 @@ def test_a_checkpoint_from_before_the_registry_loads_with_a_warning(run16, tmp_p
 def test_weights_that_do_not_fit_the_model_are_named(run, tmp_path):
     ckpt = torch.load(run / "checkpoints" / "best.ckpt", weights_only=True)
     state = ckpt["state_dict"]
-    del state["backbone.last.weight"], state["backbone.last.bias"]  # as an old MatchNet lacks its BatchNorm
+    del state["backbone.last.weight"], state["backbone.last.bias"]  # missing, as an old MatchNet's BatchNorm
     state["head.classifier.0.weight"] = state["head.classifier.0.weight"][:, :100]
     state["backbone.extra.weight"] = torch.zeros(1)
     torch.save(ckpt, tmp_path / "changed.ckpt")

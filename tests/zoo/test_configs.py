@@ -59,9 +59,11 @@ def test_every_experiment_value_arrives(experiment, trainer):
 def test_paper_and_default_schedules():
     paper = _compose("train", "experiment=paper")
     assert (paper.trainer.max_epochs, paper.trainer.max_steps, paper.trainer.val_check_interval) == (5, -1, 0.25)
+    assert paper.trainer.check_val_every_n_epoch == 1  # a share of an epoch: Lightning needs epochs counted
     assert paper.scheduler is None and paper.optimizer.lr == 1e-4
     default = _compose("train")
-    assert (default.trainer.max_epochs, default.trainer.max_steps, default.trainer.val_check_interval) == (-1, 2400, 400)
+    trainer = default.trainer
+    assert (trainer.max_epochs, trainer.max_steps, trainer.val_check_interval) == (-1, 2400, 400)
     assert default.scheduler._target_ == "torch.optim.lr_scheduler.OneCycleLR"
     assert paper.mining.weight == 0 and dict(default.mining) == asdict(MiningParams())  # code defaults = config
     assert _compose("train", "experiment=ablation").hydra.sweeper.params["data.channels"].count("[") == 3

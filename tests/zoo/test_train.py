@@ -89,13 +89,15 @@ def test_a_test_limited_to_its_first_batch_scores_the_pairs_they_complete(cache,
 
 
 # MatchNet: its metric head learned nothing before the BatchNorm of its descriptor (zoo/backbones/matchnet.py)
-@pytest.mark.parametrize("backbone, negatives", [("resnet8", "in_batch"), pytest.param("resnet8", "sampled", marks=pytest.mark.slow),
+@pytest.mark.parametrize("backbone, negatives", [("resnet8", "in_batch"),
+                                                 pytest.param("resnet8", "sampled", marks=pytest.mark.slow),
                                                  pytest.param("matchnet", "sampled", marks=pytest.mark.slow)])
 def test_a_few_hundred_steps_overfit_a_small_set(cache, tmp_path, backbone, negatives):
     items = 32 if negatives == "in_batch" else 16  # 64 patches a step either way
-    cfg = compose_train(cache, tmp_path, f"backbone={backbone}", "trainer.max_steps=400", "trainer.val_check_interval=400",
-                        "trainer.limit_val_batches=1", "test=false", f"data.batch_size={items}",
-                        f"data.negatives={negatives}", "scheduler.max_lr=3e-3", "callbacks.progress_bar.refresh_rate=0",
+    cfg = compose_train(cache, tmp_path, f"backbone={backbone}", "trainer.max_steps=400",
+                        "trainer.val_check_interval=400", "trainer.limit_val_batches=1", "test=false",
+                        f"data.batch_size={items}", f"data.negatives={negatives}", "scheduler.max_lr=3e-3",
+                        "callbacks.progress_bar.refresh_rate=0",
                         "mining.weight=0")  # the pair loss alone, which it must bring down
     dm = instantiate(cfg.data, negatives="sampled")  # scored on the training patches' positive and random pairs
     dm.setup()
@@ -154,6 +156,13 @@ def test_checkpoint_reloads_to_identical_scores_and_refuses_other_models(cache, 
         check_resume(tmp_path / "checkpoints" / "last.ckpt", other)
     with pytest.raises(DataError, match="checkpoint not found"):
         load_module(tmp_path / "nope.ckpt")
+
+
+def test_a_schedule_that_would_leave_its_last_steps_unsaved_is_refused(cache, tmp_path):
+    cfg = compose_train(cache, tmp_path, "trainer.max_steps=1500")  # validation every 400 steps
+    with pytest.raises(DataError, match=r"trainer.max_steps=1500 is not a multiple of trainer.val_check_interval=400: "
+                                        r"the last 300 steps .* trainer.val_check_interval=375\)"):
+        train(cfg)
 
 
 class _Worsening(L.LightningModule):
