@@ -47,8 +47,17 @@ def test_top_level_configs_list_self_first(name):
 @pytest.mark.parametrize("trainer", ["cpu", "gpu"])
 def test_every_experiment_value_arrives(experiment, trainer):
     cfg = _compose("train", f"experiment={experiment}", f"trainer={trainer}")
+    _assert_arrives(cfg, experiment)
+
+
+def _assert_arrives(cfg, experiment):
+    """Every value of an experiment's yaml, and of the experiments it includes, is in the composed `cfg`."""
     preset = OmegaConf.load(CONF / "experiment" / f"{experiment}.yaml")
     for entry in preset.pop("defaults", []):  # `override /backbone: towers`: the group's yaml, named so
+        if isinstance(entry, str):  # another experiment (`- sampled`), included first
+            assert entry in EXPERIMENTS, f"{experiment}.yaml: defaults entry {entry}: no such experiment"
+            _assert_arrives(cfg, entry)
+            continue
         assert OmegaConf.is_dict(entry), f"{experiment}.yaml: defaults entry {entry}: expected `override /GROUP: X`"
         for key, option in entry.items():
             assert _get(cfg, (key.removeprefix("override /"), "name")) == option, key
