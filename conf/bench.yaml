@@ -29,7 +29,7 @@ patches:
 models:
   backbones: [densenet, matchnet, resnet8]   # zoo.registry.BACKBONES (of one scale: not towers)
   heads: [metric, hinge]                     # zoo.registry.HEADS (not towers: it needs backbone=towers)
-  batch_size: 32
+  batch_size: 64   # training items of the default's in-batch negatives: positive pairs
   steps: 10
   embed_batch: 512
   bf16: true      # autocast where the CPU has bfloat16 units, as the cpu trainer does

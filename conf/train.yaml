@@ -3,7 +3,7 @@
 # (backbone=towers, a network per cube, needs two or more scales, as the default's [1, 2.5]; head=towers, a
 # head per tower, needs backbone=towers)
 # The default: one network over the paper's 1.6 m cube and a 4 m cube around each keypoint (data.patch.scales),
-# 2400 steps of 64 positive pairs with in-batch negatives (conf/trainer/cpu.yaml, data.negatives); experiment=paper
+# 1800 steps of 64 positive pairs with in-batch negatives (conf/trainer/cpu.yaml, data.negatives); experiment=paper
 # uses the paper's patch, random pairs and schedule.
 # _self_ first, experiment last: an experiment overrides everything here and in the groups.
 defaults:
@@ -22,6 +22,9 @@ defaults:
 seed: 0
 ckpt_path: null     # resume from this checkpoint
 test: true          # test the best checkpoint on the fixed test pairs after fitting
+compile: true       # torch.compile the backbone's trunk for the training steps: ~20 s once, then DenseNet steps
+                    # 1.2-1.4x faster on a CPU (zoo/module.py compile_training; MatchNet, which it slows,
+                    # stays eager); false: eager
 optimizer:
   _target_: torch.optim.Adam
   _partial_: true
@@ -37,3 +40,4 @@ mining:                  # in-batch hard negatives beside the pairs (zoo/mining.
   weight: 1.0
   min_distance: 2.0      # other places: another track, and another sequence or this far (m), for the hard and the
                          # in-batch negatives (data.negatives=in_batch); keep in step with data.pairs.negative_min_distance
+  candidates: other_side # an a's hard negative among the batch's b, a b's among its a; all: among every patch (4x the pairs scored)

@@ -37,6 +37,7 @@ from datamodules.params import config_params
 from datamodules.scans.sequence import ScanSequence
 from datamodules.storage import check_storage
 from datamodules.tracks import TrackParams
+from datamodules.workers import check_nice, worker_init
 
 SPLITS = ("train", "val", "test")
 # Source options added after caches existed: at these values they change nothing, and are left out of
@@ -62,12 +63,13 @@ class PatchPairDataModule(L.LightningDataModule):
                  channels: tuple[str, ...] | list[str] = CHANNELS, cache_dir: str | Path | None = None,
                  batch_size: int = 64, eval_batch_size: int = 256, num_workers: int = 2, name: str = "data",
                  extract_workers: int | None = None, storage: str = "sparse", augment: dict | None = None,
-                 negatives: str = "in_batch", **info):
+                 negatives: str = "in_batch", worker_nice: int = 10, **info):
         """`extract_workers`: processes extracting sequences at once (None: the cores, shared by the DDP
         processes of a node); `storage`: how the cache stores patches (`datamodules.storage`);
         `augment`: training-time augmentation (`datamodules.augment`, not part of the cache);
         `negatives`: where the training batches' negative pairs come from, `in_batch` or `sampled`
-        (`TrainPairs`; not part of the cache either);
+        (`TrainPairs`; not part of the cache either); `worker_nice`: how much lower the loader workers'
+        scheduling priority is than training's (`datamodules.workers`; 0: the same);
         `info`: descriptive keys of the data config (root, poses, layout), kept for reports."""
         super().__init__()
         self.source, self.sequence_arg, self.name, self.info = source, sequence_arg, name, info
@@ -84,6 +86,7 @@ class PatchPairDataModule(L.LightningDataModule):
         if not self.channels or any(c not in CHANNELS for c in self.channels):
             raise DataError(f"data.channels={list(self.channels)}: choose one or both of {list(CHANNELS)}")
         self.batch_size, self.eval_batch_size, self.num_workers = batch_size, eval_batch_size, num_workers
+        self.worker_nice = check_nice(worker_nice)
         if extract_workers is not None and (not isinstance(extract_workers, int) or extract_workers < 1):
             raise DataError(f"data.extract_workers={extract_workers}: must be >= 1 (or null for the number of cores)")
         check_storage(storage, self.patch.resolution)
@@ -308,9 +311,8 @@ class PatchPairDataModule(L.LightningDataModule):
 
     def _loader(self, split: str, shuffle: bool) -> DataLoader:
         return DataLoader(self._dataset(split), batch_size=self.batch_size if shuffle else self.eval_batch_size,
-                          shuffle=shuffle,
-                          num_workers=self.num_workers, persistent_workers=self.num_workers > 0,
-                          drop_last=shuffle)
+                          shuffle=shuffle, num_workers=self.num_workers, persistent_workers=self.num_workers > 0,
+                          drop_last=shuffle, worker_init_fn=worker_init(self.worker_nice))
 
     def train_dataloader(self) -> DataLoader:
         items = len(self._dataset("train"))
@@ -325,7 +327,7 @@ class PatchPairDataModule(L.LightningDataModule):
     def test_dataloader(self) -> DataLoader:
         """The test pairs' patches, each once (`PairPatches`): the model scores the pairs after describing them."""
         return DataLoader(PairPatches([self._dataset("test")]), batch_size=self.eval_batch_size,
-                          num_workers=self.num_workers)
+                          num_workers=self.num_workers, worker_init_fn=worker_init(self.worker_nice))
 
 
 def _concat(parts: list[dict[str, np.ndarray]]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -23,16 +23,17 @@ from torch.utils.data import ConcatDataset, DataLoader, Sampler
 from datamodules.datamodule import SPLITS, PatchPairDataModule
 from datamodules.datasets import PairPatches
 from datamodules.errors import DataError
+from datamodules.workers import check_nice, worker_init
 
 
 class MixDataModule(L.LightningDataModule):
     """Parts by name, each a `PatchPairDataModule`; see the module docstring."""
 
     def __init__(self, parts: Mapping[str, PatchPairDataModule], weights: Mapping[str, float] | None = None,
-                 batch_size: int = 64, eval_batch_size: int = 256, num_workers: int = 2, name: str = "mix",
-                 **single_source):
-        """`single_source`: keys of one source's data config given to the mix (as the experiment presets
-        do), refused: they belong to a part."""
+                 batch_size: int = 64, eval_batch_size: int = 256, num_workers: int = 2, worker_nice: int = 10,
+                 name: str = "mix", **single_source):
+        """`worker_nice`: as `PatchPairDataModule`'s; `single_source`: keys of one source's data config given
+        to the mix (as the experiment presets do), refused: they belong to a part."""
         super().__init__()
         if single_source:
             keys = ", ".join(f"data.{k}" for k in sorted(single_source))
@@ -50,6 +51,7 @@ class MixDataModule(L.LightningDataModule):
         if bad or not any(self.weights.values()):
             raise DataError(f"data.weights={self.weights}: weights must be >= 0, at least one > 0")
         self.batch_size, self.eval_batch_size, self.num_workers = batch_size, eval_batch_size, num_workers
+        self.worker_nice = check_nice(worker_nice)
         first, *rest = self.parts.items()
         for key, part in rest:
             for field in ("patch", "keypoints"):
@@ -109,16 +111,17 @@ class MixDataModule(L.LightningDataModule):
         if not any(weights):
             raise DataError(f"data.weights={self.weights}: every part with training data has weight 0")
         return DataLoader(data, batch_size=self.batch_size, sampler=PartSampler(data.cumulative_sizes, weights),
-                          num_workers=self.num_workers, persistent_workers=self.num_workers > 0, drop_last=True)
+                          num_workers=self.num_workers, persistent_workers=self.num_workers > 0, drop_last=True,
+                          worker_init_fn=worker_init(self.worker_nice))
 
     def val_dataloader(self) -> DataLoader:
         return DataLoader(self._dataset("val"), batch_size=self.eval_batch_size, num_workers=self.num_workers,
-                          persistent_workers=self.num_workers > 0)
+                          persistent_workers=self.num_workers > 0, worker_init_fn=worker_init(self.worker_nice))
 
     def test_dataloader(self) -> DataLoader:
         """Every part's test patches, each once (`PairPatches`), as `PatchPairDataModule.test_dataloader`."""
         return DataLoader(PairPatches(self._dataset("test").datasets), batch_size=self.eval_batch_size,
-                          num_workers=self.num_workers)
+                          num_workers=self.num_workers, worker_init_fn=worker_init(self.worker_nice))
 
     def _dataset(self, split: str) -> ConcatDataset:
         if split not in self.datasets:

@@ -1,7 +1,10 @@
 """In-batch negatives. Hard ones (config key `mining`): for each patch of a positive pair, the patch of the same
 batch that the model scores as most alike among those of other places, trained on as a non-match beside the
-batch's own pairs — HardNet's hardest-in-batch mining, for any head through `Head.pairwise`. Random ones
-(`shuffled_negatives`): the negative pairs of batches of positive pairs alone (`data.negatives=in_batch`).
+batch's own pairs — HardNet's hardest-in-batch mining, for any head through `Head.pairwise`. The candidates
+(`mining.candidates`) are the other side's patches (`other_side`: an a among the batch's b, a b among its
+a, as HardNet; one score matrix of the a and b patches) or every patch of the batch (`all`: a and b among
+both sides, 4x the pairs scored in batches of positive pairs, 2x with a random negative pair per item). Random ones (`shuffled_negatives`): the negative pairs of batches of
+positive pairs alone (`data.negatives=in_batch`).
 
 "Other place": another track and either another sequence or a world point at least `min_distance` away (the
 rule of the random negatives, `data.pairs.negative_min_distance`, and of `shuffled_negatives`). Without it the
@@ -19,18 +22,23 @@ from datamodules.errors import DataError
 from zoo.heads.base import Head
 
 BLOCK_PAIRS = 16384  # pairs scored at once while choosing: bounds memory whatever the batch size
+CANDIDATE_RULES = ("other_side", "all")
 
 
 @dataclass(frozen=True)
 class MiningParams:
-    """`weight`: of the hard-negative loss beside the pair loss (0 = off); `min_distance` (m): see above."""
+    """`weight`: of the hard-negative loss beside the pair loss (0 = off); `min_distance` (m) and `candidates`
+    (one of `CANDIDATE_RULES`): see above."""
 
     weight: float = 1.0
     min_distance: float = 2.0
+    candidates: str = "other_side"
 
     def __post_init__(self) -> None:
         if not self.weight >= 0 or not self.min_distance >= 0:
             raise DataError(f"mining: weight={self.weight} and min_distance={self.min_distance} must be >= 0")
+        if self.candidates not in CANDIDATE_RULES:
+            raise DataError(f"mining.candidates={self.candidates!r}: use one of {', '.join(CANDIDATE_RULES)}")
 
 
 def other_places(a: torch.Tensor, b: torch.Tensor, min_distance: float) -> torch.Tensor:
@@ -65,6 +73,17 @@ def shuffled_negatives(places_a: torch.Tensor, places_b: torch.Tensor, min_dista
     return rows[keep], cols[keep]
 
 
+def mined_loss(head: Head, da: torch.Tensor, db: torch.Tensor, places_a: torch.Tensor, places_b: torch.Tensor,
+               positive: torch.Tensor, params: MiningParams) -> torch.Tensor:
+    """The hard-negative loss of a batch's pairs: descriptors `da`, `db` (P, D) of sides a and b, their
+    places (P, 5) and which pairs are positive (P,); the anchors are the positive pairs' patches."""
+    if params.candidates == "other_side":
+        return other_side_negative_loss(head, da, db, places_a, places_b, positive, params.min_distance)
+    places, descriptors = torch.cat([places_a, places_b]), torch.cat([da, db])
+    both = torch.cat([positive, positive])
+    return hard_negative_loss(head, descriptors[both], descriptors, places[both], places, params.min_distance)
+
+
 def hard_negative_loss(head: Head, anchors: torch.Tensor, candidates: torch.Tensor, anchor_places: torch.Tensor,
                        candidate_places: torch.Tensor, min_distance: float) -> torch.Tensor:
     """The head's loss on each anchor descriptor paired with its hardest negative among `candidates`, summed
@@ -73,21 +92,49 @@ def hard_negative_loss(head: Head, anchors: torch.Tensor, candidates: torch.Tens
                for (part, x), (_, y) in zip(head.parts(anchors), head.parts(candidates)))
 
 
+def other_side_negative_loss(head: Head, da: torch.Tensor, db: torch.Tensor, places_a: torch.Tensor,
+                             places_b: torch.Tensor, positive: torch.Tensor, min_distance: float) -> torch.Tensor:
+    """The head's loss on each positive pair's a with its hardest negative among the b, and its b with its
+    hardest among the a (pairs scored a first), summed over the head's parts as `hard_negative_loss`."""
+    return sum(_other_side_negative_loss(part, x, y, places_a, places_b, positive, min_distance)
+               for (part, x), (_, y) in zip(head.parts(da), head.parts(db)))
+
+
+def _scores(head: Head, anchors: torch.Tensor, candidates: torch.Tensor) -> torch.Tensor:
+    """`head.pairwise` of all pairs, in blocks of anchors, without gradients: (A, N) float scores."""
+    block = max(1, BLOCK_PAIRS // max(1, len(candidates)))
+    with torch.no_grad():
+        return torch.cat([head.pairwise(anchors[start:start + block], candidates).float()
+                          for start in range(0, len(anchors), block)])
+
+
+def _pair_loss(head: Head, a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """The head's loss on pairs labelled non-matching; zero (in the graph) for no pairs."""
+    if len(a) == 0:
+        return a.sum() * 0
+    return head.loss(a, b, torch.zeros(len(a), dtype=torch.long, device=a.device))
+
+
 def _hard_negative_loss(head: Head, anchors: torch.Tensor, candidates: torch.Tensor, anchor_places: torch.Tensor,
                         candidate_places: torch.Tensor, min_distance: float) -> torch.Tensor:
-    """One head's hard-negative loss. The choice is made without gradients, in blocks of anchors; the loss
-    of the chosen pairs has them. Zero (in the graph) if no anchor has a candidate of another place."""
+    """One head's hard-negative loss. The choice is made without gradients; the loss of the chosen pairs
+    has them. Zero (in the graph) if no anchor has a candidate of another place."""
     if len(anchors) == 0:
         return anchors.sum() * 0
-    block = max(1, BLOCK_PAIRS // max(1, len(candidates)))
-    rows, cols = [], []
-    with torch.no_grad():
-        for start in range(0, len(anchors), block):
-            scores = head.pairwise(anchors[start:start + block], candidates).float()
-            r, c = hardest_negatives(scores, anchor_places[start:start + block], candidate_places, min_distance)
-            rows.append(r + start)
-            cols.append(c)
-    rows, cols = torch.cat(rows), torch.cat(cols)
-    if len(rows) == 0:
-        return anchors.sum() * 0
-    return head.loss(anchors[rows], candidates[cols], torch.zeros(len(rows), dtype=torch.long, device=anchors.device))
+    rows, cols = hardest_negatives(_scores(head, anchors, candidates), anchor_places, candidate_places, min_distance)
+    return _pair_loss(head, anchors[rows], candidates[cols])
+
+
+def _other_side_negative_loss(head: Head, da: torch.Tensor, db: torch.Tensor, places_a: torch.Tensor,
+                              places_b: torch.Tensor, positive: torch.Tensor, min_distance: float) -> torch.Tensor:
+    """One head's loss of `other_side_negative_loss`, from one (len(da), len(db)) score matrix. Zero (in the
+    graph) if no anchor has a candidate of another place."""
+    anchors = positive.nonzero().flatten()
+    if len(anchors) == 0:
+        return da.sum() * 0
+    scores = _scores(head, da, db)
+    a_anchors, b_negatives = hardest_negatives(scores[anchors], places_a[anchors], places_b, min_distance)
+    b_anchors, a_negatives = hardest_negatives(scores.T[anchors], places_b[anchors], places_a, min_distance)
+    rows = torch.cat([anchors[a_anchors], a_negatives])  # the pairs' a
+    cols = torch.cat([b_negatives, anchors[b_anchors]])  # and b
+    return _pair_loss(head, da[rows], db[cols])

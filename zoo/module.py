@@ -12,12 +12,16 @@ that is only loaded.
 """
 from __future__ import annotations
 
+import warnings
+from collections.abc import Callable
+
 import lightning as L
 import numpy as np
 import torch
 from hydra.utils import instantiate
 from lightning.pytorch.loggers import TensorBoardLogger
 from torch import nn
+from torch._dynamo.exc import BackendCompilerFailed
 from torchmetrics import MinMetric
 from torchmetrics.classification import BinaryAUROC, BinaryROC
 
@@ -26,7 +30,7 @@ from datamodules.errors import DataError
 from datamodules.params import config_params
 from datamodules.patches import CHANNELS, PatchParams, channel_names
 from zoo.metrics import FPR95
-from zoo.mining import MiningParams, hard_negative_loss, shuffled_negatives
+from zoo.mining import MiningParams, mined_loss, shuffled_negatives
 from zoo.plots import patch_pairs_figure, roc_figure
 from zoo.registry import BACKBONES, HEADS
 
@@ -89,7 +93,20 @@ class DescriptorModule(L.LightningModule):
         self._test_items: PairPatches | None = None  # the test dataset, set at the test epoch's start
         self.val_fpr95_best = MinMetric()
         self._figure_batch: tuple | None = None
+        self._train_trunk = None  # the trunk's forward compiled for training steps (compile_training)
         self.to(memory_format=torch.channels_last)  # ~1.4x faster convolutions on CPU
+
+    def compile_training(self) -> None:
+        """Run the training steps' trunk through `torch.compile` (Inductor fuses its BatchNorms, ReLUs and
+        pools, forward and backward: DenseNet steps 1.2-1.4x faster on a 2-core CPU after ~20 s of compiling).
+        Validation, test and inference stay eager; so do backbones whose steps it slows (`Backbone.compiles`:
+        MatchNet). Where compiling fails (no C++ compiler, say), it warns and trains eagerly."""
+        if self.backbone.compiles:
+            self._train_trunk = torch.compile(self.backbone.trunk.forward)
+
+    def __getstate__(self) -> dict:
+        """Copies and pickles leave the compiled trunk out: it runs this module's trunk, not theirs."""
+        return {**super().__getstate__(), "_train_trunk": None}
 
     @property
     def name(self) -> str:
@@ -102,8 +119,22 @@ class DescriptorModule(L.LightningModule):
 
     def embed(self, patches: torch.Tensor) -> torch.Tensor:
         """(B, C, 64, 64) patches -> (B, descriptor_size) descriptors."""
-        features = self.backbone.last(self.backbone.trunk(patches.contiguous(memory_format=torch.channels_last)))
-        return self.head.embed(features)
+        return self._embed(patches, self.backbone.trunk)
+
+    def _embed(self, patches: torch.Tensor, trunk: Callable[[torch.Tensor], torch.Tensor]) -> torch.Tensor:
+        features = trunk(patches.contiguous(memory_format=torch.channels_last))
+        return self.head.embed(self.backbone.last(features))
+
+    def _train_embed(self, patches: torch.Tensor) -> torch.Tensor:
+        """`embed` through the compiled trunk, if there is one (`compile_training`)."""
+        if self._train_trunk is not None:
+            try:
+                return self._embed(patches, self._train_trunk)
+            except BackendCompilerFailed as error:
+                warnings.warn(f"torch.compile failed ({error}); training uncompiled (compile=false hides this)",
+                              stacklevel=2)
+                self._train_trunk = None
+        return self.embed(patches)
 
     def forward(self, a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
         """Scores of patch pairs (B, C, 64, 64) x 2 -> (B,)."""
@@ -116,9 +147,11 @@ class DescriptorModule(L.LightningModule):
         a, b, y = batch[:3]
         return a.flatten(0, 1), b.flatten(0, 1), y.flatten()
 
-    def _descriptors(self, batch) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    def _descriptors(self, batch, embed: Callable[[torch.Tensor], torch.Tensor] | None = None
+                     ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Descriptors of a batch's a and b patches (by `embed`, else `self.embed`) and its labels."""
         a, b, y = self._flatten(batch)
-        da, db = self.embed(torch.cat([a, b])).chunk(2)
+        da, db = (embed or self.embed)(torch.cat([a, b])).chunk(2)
         return da, db, y
 
     def _step(self, batch) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
@@ -126,7 +159,7 @@ class DescriptorModule(L.LightningModule):
         return self.head.loss(da, db, y), self.head.score(da, db).float(), y
 
     def training_step(self, batch, batch_idx: int) -> torch.Tensor:
-        da, db, y = self._descriptors(batch)
+        da, db, y = self._descriptors(batch, self._train_embed)
         in_batch = batch[2].shape[-1] == 1  # items of one positive pair (data.negatives=in_batch): negatives from here
         if (in_batch or self.mining.weight) and len(batch) < 5:
             cause = "data.negatives=in_batch" if in_batch else f"mining.weight={self.mining.weight}"
@@ -140,11 +173,7 @@ class DescriptorModule(L.LightningModule):
             loss = self.head.loss(da, db, y)
         self.log("train/pair_loss", loss, batch_size=len(y))
         if self.mining.weight:
-            places = torch.cat([batch[3].flatten(0, 1), batch[4].flatten(0, 1)])
-            positive = torch.cat([y, y]) == 1
-            descriptors = torch.cat([da, db])
-            hard = hard_negative_loss(self.head, descriptors[positive], descriptors, places[positive], places,
-                                      self.mining.min_distance)
+            hard = mined_loss(self.head, da, db, batch[3].flatten(0, 1), batch[4].flatten(0, 1), y == 1, self.mining)
             self.log("train/hard_loss", hard, batch_size=len(y))
             loss = loss + self.mining.weight * hard
         self.log("train/loss", loss, prog_bar=True, batch_size=len(y))

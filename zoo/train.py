@@ -62,6 +62,8 @@ def train(cfg: DictConfig) -> dict[str, float]:
     module = build_module(cfg, dm.in_channels, list(dm.channels), dm.model_data(cfg.sensor.name))
     if cfg.ckpt_path:
         check_resume(cfg.ckpt_path, module)
+    if cfg.compile:
+        module.compile_training()
     callbacks = [instantiate(c) for c in cfg.callbacks.values() if c is not None]  # callbacks.X=null: off
     loggers = [instantiate(c) for c in cfg.logger.values()]
     trainer: L.Trainer = instantiate(cfg.trainer, callbacks=callbacks, logger=loggers)

@@ -9,6 +9,7 @@ negatives: in_batch   # in_batch: training items are positive pairs, the model p
 batch_size: 64        # training items: 128 patches a step (data.negatives=sampled: 32 give as many)
 eval_batch_size: 256  # validation pairs / test patches (each described once)
 num_workers: 2         # DataLoader worker processes
+worker_nice: 10        # their priority below training's, so they fill its idle time (datamodules/workers.py); 0: the same
 extract_workers: null  # processes extracting sequences at once; null: the cores (shared by a node's DDP ranks)
 storage: sparse        # cache patches as their occupied voxels (~5x smaller) or dense (datamodules/storage.py)
 keypoints:

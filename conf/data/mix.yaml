@@ -12,10 +12,11 @@ defaults:
 _target_: datamodules.mix.MixDataModule
 _convert_: all
 name: mix
-batch_size: 64        # these four apply to the mix; the parts' own loader settings are unused (random pairs:
+batch_size: 64        # these five apply to the mix; the parts' own loader settings are unused (random pairs:
                       # data.parts.<part>.negatives=sampled for every part and batch_size 32)
 eval_batch_size: 256
 num_workers: 2
+worker_nice: 10       # datamodules/workers.py
 weights:
   sim: 1.0
   real: 1.0

@@ -4,7 +4,7 @@
 # and 4 m around each keypoint), each tower trained with its own loss, scores summed: an ensemble of three
 # single-cube models in one run (zoo/backbones/towers.py, zoo/heads/towers.py). The 4 m cube gives a patch of
 # road the kerbs, cars and walls around it, which tell one patch of road from another. 75 min with the
-# extraction of a cache that holds the three cubes, on a 2-core AMD EPYC (`make train` 29 min there), and a
+# extraction of a cache that holds the three cubes, on a 2-core AMD EPYC (`make train` 29 min there then, eager), and a
 # test of seconds. Another tower or head per tower: backbone.tower.name=..., head.head.name=hinge. For a
 # single-source data config (data=synthetic|folder|kitti), not data=mix.
 # python -m zoo.train experiment=long

@@ -1,6 +1,7 @@
 # @package _global_
 # The recipe before in-batch negatives became the default, and of the figures measured with it: random
-# negative pairs (each training item a positive and a negative pair, DESIGN.md's), 3000 steps of 32 items.
+# negative pairs (each training item a positive and a negative pair, DESIGN.md's), 3000 steps of 32 items,
+# hard negatives mined among every patch of the batch.
 # For a single-source data config (data=synthetic|folder|kitti); with data=mix set
 # data.parts.<part>.negatives=sampled per part and data.batch_size=32.
 # python -m zoo.train experiment=sampled [backbone=... head=... 'data.patch.scales=[1]' ...]
@@ -10,3 +11,5 @@ data:
 trainer:
   max_steps: 3000
   val_check_interval: 500
+mining:
+  candidates: all

@@ -83,7 +83,7 @@ def test_parts_must_cut_the_same_patches(tmp_path):
 def _compose(cache, run_dir, *overrides):
     with initialize_config_dir(str(REPO / "conf"), version_base="1.3"):
         cfg = compose("train", overrides=["data=mix", f"paths.cache_dir={cache}", f"paths.output_dir={run_dir}",
-                                          *overrides], return_hydra_config=True)
+                                          "compile=false", *overrides], return_hydra_config=True)
     HydraConfig.instance().set_config(cfg)
     return cfg
 

@@ -45,6 +45,18 @@ def test_inference_suite_reports_each_lever(tmp_path):
     assert "+ BatchNorm folded" in (tmp_path / "report.md").read_text()
 
 
+def test_models_suite_times_training_in_the_defaults_batches(tmp_path):
+    res = bench(tmp_path, "suites=[models]", "models.backbones=[resnet8]", "models.heads=[metric]",
+                "models.batch_size=4", "models.steps=1", "models.embed_batch=8")
+    assert res.returncode == 0, res.stderr[-3000:]
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    for key in ("train_pairs_per_s", "train_pairs_per_s_mining_all", "train_pairs_per_s_no_mining"):
+        assert metrics[f"models/ResNet8+MetricHead/{key}"] > 0
+    report = (tmp_path / "report.md").read_text()
+    assert "training batch 4 positive pairs and as many in-batch negatives" in report
+    assert report.count("| ResNet8+MetricHead |") == 1
+
+
 def test_an_unknown_suite_is_one_clear_line(tmp_path):
     res = bench(tmp_path, "suites=[tables,speed]")
     assert res.returncode != 0

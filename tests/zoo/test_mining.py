@@ -5,7 +5,8 @@ import torch
 from datamodules.errors import DataError
 from zoo.heads.hinge import HingeHead
 from zoo.heads.towers import TowersHead
-from zoo.mining import MiningParams, _hard_negative_loss, hard_negative_loss, hardest_negatives, shuffled_negatives
+from zoo.mining import (MiningParams, _hard_negative_loss, _other_side_negative_loss, hard_negative_loss,
+                        hardest_negatives, mined_loss, shuffled_negatives)
 from zoo.module import DescriptorModule
 
 # places: sequence, track, world x, y, z (mm)
@@ -87,9 +88,54 @@ def test_no_anchor_with_a_candidate_of_another_place_gives_zero_in_the_graph():
     assert hard_negative_loss(head, anchors[:0], candidates, ANCHORS[:0], CANDIDATES, min_distance=2.0) == 0
 
 
+def _sides():
+    """Three positive pairs and a negative one (a3, b3): descriptors, places and which are positive. a3 lies
+    0.2 from a0, on a0's side; b3 1 m from a1, never its negative."""
+    da = torch.tensor([[0.0, 0.0], [10.0, 0.0], [50.0, 0.0], [0.0, 0.2]])
+    db = torch.tensor([[0.0, 0.5], [10.0, 0.3], [50.0, 0.1], [10.0, 0.9]])
+    places_a = torch.tensor([[0, 0, 0, 0, 0], [0, 1, 10_000, 0, 0], [0, 2, 50_000, 0, 0], [1, 3, 0, 0, 0]])
+    places_b = torch.tensor([[0, 0, 0, 0, 50], [0, 1, 10_000, 0, 50], [0, 2, 50_000, 0, 50], [0, 4, 11_000, 0, 0]])
+    return da, db, places_a, places_b, torch.tensor([True, True, True, False])
+
+
+def test_other_side_candidates_are_the_b_of_an_a_and_the_a_of_a_b():
+    head = HingeHead(descriptor_size=2, trunk_size=2, dim=2, margin=100.0)  # every chosen pair adds 100 - distance
+    da, db, places_a, places_b, positive = _sides()
+    params = MiningParams(min_distance=2.0)
+    loss = mined_loss(head, da, db, places_a, places_b, positive, params)
+    # a0 -> b1, a1 -> b0, a2 -> b1; b0 -> a3 (another sequence), b1 -> a3, b2 -> a1; anchors only of positives
+    rows, cols = [0, 1, 2, 3, 3, 1], [1, 0, 1, 0, 1, 2]
+    torch.testing.assert_close(loss, head.loss(da[rows], db[cols], torch.zeros(6)))
+    every = mined_loss(head, da, db, places_a, places_b, positive, MiningParams(candidates="all"))
+    both = torch.tensor([0, 1, 2, 4, 5, 6])
+    expected = hard_negative_loss(head, torch.cat([da, db])[both], torch.cat([da, db]),
+                                  torch.cat([places_a, places_b])[both], torch.cat([places_a, places_b]), 2.0)
+    torch.testing.assert_close(every, expected)
+    assert every > loss  # a0 -> a3 (0.2 away) among every patch
+    none = mined_loss(head, da.requires_grad_(), db, places_a, places_b, torch.zeros(4, dtype=torch.bool), params)
+    assert none == 0 and none.requires_grad  # no anchors: zero, in the graph
+
+
+def test_a_head_per_tower_mines_the_other_side_per_tower():
+    head = TowersHead(descriptor_size=4, trunk_size=4, towers=2,
+                      head={"name": "hinge", "hidden": [], "dim": 2, "margin": 100.0})
+    single = HingeHead(descriptor_size=2, trunk_size=2, dim=2, margin=100.0)
+    da, db, places_a, places_b, positive = _sides()
+    other_a = torch.tensor([[0.0, 0.0], [30.0, 0.0], [50.0, 0.0], [40.0, 0.0]])  # tower 1: a1 near b2, not b0
+    both_a, both_b = torch.cat([da, other_a], 1), torch.cat([db, db], 1)
+    params = MiningParams()
+    loss = mined_loss(head, both_a, both_b, places_a, places_b, positive, params)
+    expected = sum(mined_loss(single, a, db, places_a, places_b, positive, params) for a in (da, other_a))
+    torch.testing.assert_close(loss, expected)
+    joint = _other_side_negative_loss(head, both_a, both_b, places_a, places_b, positive, 2.0)  # by the summed score
+    assert not torch.isclose(loss, joint)
+
+
 def test_bad_values_name_the_key():
     with pytest.raises(DataError, match="mining: weight=-1"):
         MiningParams(weight=-1)
+    with pytest.raises(DataError, match="mining.candidates='near': use one of other_side, all"):
+        MiningParams(candidates="near")
 
 
 def test_training_batches_without_places_are_refused_while_mining():
@@ -102,8 +148,10 @@ def test_training_batches_without_places_are_refused_while_mining():
     assert torch.isfinite(module.training_step(batch, 0))
 
 
-def test_a_training_step_adds_the_weighted_loss_of_the_hardest_negatives_of_its_batch():
-    module = DescriptorModule({"name": "resnet8"}, {"name": "hinge", "margin": 1.0}, mining={"weight": 0.5})
+@pytest.mark.parametrize("candidates, hard", [("all", 0.7 + 0.8), ("other_side", 0.8)])
+def test_a_training_step_adds_the_weighted_loss_of_the_hardest_negatives_of_its_batch(candidates, hard):
+    module = DescriptorModule({"name": "resnet8"}, {"name": "hinge", "margin": 1.0},
+                              mining={"weight": 0.5, "candidates": candidates})
     module.log = lambda *args, **kwargs: None
     module.embed = lambda x: x[:, 0, 0, :2]  # the descriptor: two pixels of each patch
     # two items (positive pair, negative pair); descriptors and places (sequence, track, mm) of a, then b
@@ -117,8 +165,9 @@ def test_a_training_step_adds_the_weighted_loss_of_the_hardest_negatives_of_its_
     mined = module.training_step(batch, 0)
     module.mining = MiningParams(weight=0.0)
     # hardest of another place: item 0's a -> item 1's negative a (0.3 away; its own negative a, 0.05 away,
-    # lies 1 m off in the same sequence), item 0's b -> the same (0.2), item 1's a and b -> nothing within margin
-    torch.testing.assert_close(mined - module.training_step(batch, 0), torch.tensor(0.5 * (0.7 + 0.8) / 4))
+    # lies 1 m off in the same sequence) among every patch, a b farther than the margin among the other side;
+    # item 0's b -> item 1's negative a (0.2) either way; item 1's a and b -> nothing within the margin
+    torch.testing.assert_close(mined - module.training_step(batch, 0), torch.tensor(0.5 * hard / 4))
 
 
 def test_a_batch_of_positive_pairs_alone_trains_on_shuffled_negatives_too():

@@ -3,6 +3,7 @@ import json
 import re
 import subprocess
 import sys
+from copy import deepcopy
 
 import lightning as L
 import numpy as np
@@ -12,6 +13,7 @@ from hydra import compose, initialize_config_dir
 from hydra.core.hydra_config import HydraConfig
 from hydra.errors import MissingConfigException
 from hydra.utils import instantiate
+from torch._dynamo.exc import BackendCompilerFailed
 from torchmetrics.functional.classification import binary_auroc
 
 from datamodules.errors import DataError
@@ -19,13 +21,15 @@ from tests.conftest import REPO
 from zoo.checkpoints import check_resume, load_module
 from zoo.metrics import fpr_at_tpr
 from zoo.mining import MiningParams
+from zoo.module import DescriptorModule
 from zoo.train import build_module, train
 
 TINY_DATA = ["data.source.frames=5", "data.sequences.train=[0]", "data.sequences.val=[1]",
              "data.sequences.test=[2]", "data.pairs.test_pairs=256", "data.pairs.val_pairs=128",
              "data.keypoints.radius=1.5", "data.num_workers=0", "data.batch_size=8", "data.eval_batch_size=64"]
 SHORT = ["trainer.max_steps=4", "trainer.val_check_interval=2", "trainer.limit_val_batches=1",
-         "trainer.enable_model_summary=false", "callbacks.progress_bar.refresh_rate=0"]
+         "trainer.enable_model_summary=false", "callbacks.progress_bar.refresh_rate=0",
+         "compile=false"]  # eager: torch.compile's seconds would outlast these few steps
 
 
 @pytest.fixture(scope="module")
@@ -36,7 +40,7 @@ def cache(tmp_path_factory):
 def compose_train(cache, run_dir, *overrides):
     with initialize_config_dir(str(REPO / "conf"), version_base="1.3"):
         cfg = compose("train", overrides=[*TINY_DATA, f"paths.cache_dir={cache}", f"paths.output_dir={run_dir}",
-                                          *overrides], return_hydra_config=True)
+                                          "compile=false", *overrides], return_hydra_config=True)
     HydraConfig.instance().set_config(cfg)
     return cfg
 
@@ -89,12 +93,13 @@ def test_a_test_limited_to_its_first_batch_scores_the_pairs_they_complete(cache,
 
 
 # MatchNet: its metric head learned nothing before the BatchNorm of its descriptor (zoo/backbones/matchnet.py)
-@pytest.mark.parametrize("backbone, negatives", [("resnet8", "in_batch"),
+@pytest.mark.parametrize("backbone, negatives", [("resnet8", "in_batch"),  # the default's, compiled as it is
                                                  pytest.param("resnet8", "sampled", marks=pytest.mark.slow),
                                                  pytest.param("matchnet", "sampled", marks=pytest.mark.slow)])
-def test_a_few_hundred_steps_overfit_a_small_set(cache, tmp_path, backbone, negatives):
+def test_a_few_hundred_steps_overfit_a_small_set(cache, tmp_path, backbone, negatives, recwarn):
     items = 32 if negatives == "in_batch" else 16  # 64 patches a step either way
-    cfg = compose_train(cache, tmp_path, f"backbone={backbone}", "trainer.max_steps=400",
+    compiled = negatives == "in_batch"
+    cfg = compose_train(cache, tmp_path, f"backbone={backbone}", f"compile={compiled}", "trainer.max_steps=400",
                         "trainer.val_check_interval=400", "trainer.limit_val_batches=1", "test=false",
                         f"data.batch_size={items}", f"data.negatives={negatives}", "scheduler.max_lr=3e-3",
                         "callbacks.progress_bar.refresh_rate=0",
@@ -112,6 +117,37 @@ def test_a_few_hundred_steps_overfit_a_small_set(cache, tmp_path, backbone, nega
     assert loss1 < 0.5 * loss0
     assert fpr_at_tpr(s1, y) < min(0.3, fpr_at_tpr(s0, y))
     assert metrics["steps"] == 400
+    assert not [w for w in recwarn if "torch.compile failed" in str(w.message)]  # compiled, not the fallback
+
+
+def test_a_failed_compile_warns_and_trains_eagerly(monkeypatch):
+    def no_compiler(fn):
+        def call(*args):
+            raise BackendCompilerFailed(fn, RuntimeError("no C++ compiler"), None)
+        return call
+
+    module = DescriptorModule({"name": "resnet8"}, {"name": "hinge"}).eval()  # eval: no dropout draws
+    monkeypatch.setattr(torch, "compile", no_compiler)
+    module.compile_training()
+    x = torch.rand(4, 2, 64, 64)
+    with pytest.warns(UserWarning, match=r"(?s)torch.compile failed .*no C\+\+ compiler.*training uncompiled"):
+        torch.testing.assert_close(module._train_embed(x), module.embed(x))
+    assert module._train_trunk is None  # once: later steps run eagerly without trying again
+
+
+def test_backbones_that_compiling_slows_train_eagerly():
+    for backbone, compiled in (("densenet", True), ("matchnet", False)):
+        module = DescriptorModule({"name": "towers", "tower": {"name": backbone}}, {"name": "metric"},
+                                  in_channels=4, channels=["depth", "intensity"])
+        module.compile_training()
+        assert (module._train_trunk is not None) == compiled
+
+
+def test_a_copy_of_a_compiled_module_leaves_the_compiled_trunk_behind():
+    module = DescriptorModule({"name": "resnet8"}, {"name": "hinge"})
+    module.compile_training()  # compiles lazily, at the first call
+    copy = deepcopy(module)  # as weight averaging copies it
+    assert module._train_trunk is not None and copy._train_trunk is None  # not the original's trunk
 
 
 def test_training_items_carry_places_and_mining_raises_the_loss(cache, tmp_path):
@@ -159,7 +195,7 @@ def test_checkpoint_reloads_to_identical_scores_and_refuses_other_models(cache, 
 
 
 def test_a_schedule_that_would_leave_its_last_steps_unsaved_is_refused(cache, tmp_path):
-    cfg = compose_train(cache, tmp_path, "trainer.max_steps=1500")  # validation every 400 steps
+    cfg = compose_train(cache, tmp_path, "trainer.max_steps=1500", "trainer.val_check_interval=400")
     with pytest.raises(DataError, match=r"trainer.max_steps=1500 is not a multiple of trainer.val_check_interval=400: "
                                         r"the last 300 steps .* trainer.val_check_interval=375\)"):
         train(cfg)

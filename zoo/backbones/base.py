@@ -11,6 +11,7 @@ class Backbone(nn.Module):
     trunk: nn.Module
     last: nn.Module
     towers: int = 1  # separate networks side by side (zoo/backbones/towers.py)
+    compiles: bool = True  # whether torch.compile speeds up its training steps (`DescriptorModule.compile_training`)
 
     @property
     def name(self) -> str:

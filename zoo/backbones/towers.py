@@ -53,7 +53,7 @@ class Towers(Backbone):
             raise DataError(f"backbone=towers: {in_channels} input channels do not split into {scales} scales")
         nets = BACKBONES.build_copies(tower, "backbone.tower", scales, "towers", "densenet",
                                       in_channels=in_channels // scales, patch_size=patch_size)
-        self.towers, self.tower_name = scales, nets[0].name
+        self.towers, self.tower_name, self.compiles = scales, nets[0].name, nets[0].compiles
         self.trunk = PerGroup([net.trunk for net in nets])
         self.last = PerGroup([net.last for net in nets])
 

@@ -34,7 +34,8 @@ def _bytes(dm: PatchPairDataModule, split: str = "train") -> int:
 
 
 def _items_per_s(dm: PatchPairDataModule, batches: int) -> float:
-    """Training items (one positive + one negative pair) per second from the shuffled DataLoader."""
+    """Training items per second from the shuffled DataLoader (in_batch: a positive pair each; sampled: a
+    positive and a negative pair)."""
     loader = iter(dm.train_dataloader())
     next(loader)  # workers started
     start = time.perf_counter()

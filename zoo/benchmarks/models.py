@@ -1,7 +1,8 @@
-"""Model sizes and speed: parameters, training pairs/s (with and without in-batch mining) and descriptor
-patches/s per backbone x head, relative to the paper's DenseNet + metric measured in the same run;
-descriptors/s both of the eager module and of the inference graph `LearnedDescriptor` runs
-(`zoo.inference`), as a ratio."""
+"""Model sizes and speed: parameters, eager training pairs/s (hard negatives mined among the other side,
+the default, among every patch, and none) and descriptor patches/s per backbone x head, relative to the
+paper's DenseNet + metric measured in the same run; descriptors/s both of the eager module and of the
+inference graph `LearnedDescriptor` runs (`zoo.inference`), as a ratio. Training items are positive pairs
+(`data.negatives=in_batch`), two pairs each with its shuffled negative."""
 from __future__ import annotations
 
 import time
@@ -17,20 +18,19 @@ from zoo.module import DescriptorModule
 
 
 def _train_rate(module: DescriptorModule, batch: int, steps: int, bf16: bool) -> float:
-    """Training pairs/s of `module.training_step` (with its in-batch mining) on random patches, each item at
-    its own place: the positive pair on one track, the negative pair on two others."""
+    """Training pairs/s of `module.training_step` on random patches in the default's batches
+    (`data.negatives=in_batch`): `batch` positive pairs, each on its own track and sequence, and as many
+    shuffled negatives."""
     opt = torch.optim.Adam(module.parameters(), 1e-4)
-    a, b = (torch.rand(batch, 2, module.hparams.in_channels, 64, 64) for _ in range(2))
-    y = torch.tensor([[1, 0]] * batch)
-    track = torch.arange(3 * batch).view(batch, 3)
-    place_a, place_b = (torch.zeros(batch, 2, 5, dtype=torch.long) for _ in range(2))
-    place_a[..., 1], place_b[..., 1] = track[:, :2], track[:, [0, 2]]
-    place_a[..., 0], place_b[..., 0] = place_a[..., 1], place_b[..., 1]  # every track its own sequence
+    a, b = (torch.rand(batch, 1, module.hparams.in_channels, 64, 64) for _ in range(2))
+    y = torch.ones(batch, 1, dtype=torch.long)
+    places = torch.zeros(batch, 1, 5, dtype=torch.long)
+    places[..., 0], places[..., 1] = torch.arange(batch)[:, None], torch.arange(batch)[:, None]
     module.train()
 
     def step():
         with torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
-            loss = module.training_step((a, b, y, place_a, place_b), 0)
+            loss = module.training_step((a, b, y, places, places), 0)
         loss.backward()
         opt.step()
         opt.zero_grad()
@@ -66,23 +66,27 @@ def run(cfg: DictConfig, data: DictConfig) -> tuple[dict[str, float], str]:
             name = module.name
             params = sum(p.numel() for p in module.parameters())
             bb_params = sum(p.numel() for p in module.backbone.parameters())
-            rate = _train_rate(module, cfg.batch_size, cfg.steps, bf16)
+            rate = _train_rate(module, cfg.batch_size, cfg.steps, bf16)  # mining's default: the other side
+            module.mining = MiningParams(candidates="all")
+            every = _train_rate(module, cfg.batch_size, cfg.steps, bf16)
             module.mining = MiningParams(weight=0.0)
             plain = _train_rate(module, cfg.batch_size, cfg.steps, bf16)
             embed = _embed_rate(module, cfg.embed_batch, bf16)
             graph = _graph_rate(module, cfg.embed_batch, bf16)
             metrics |= {f"models/{name}/params": params, f"models/{name}/backbone_params": bb_params,
-                        f"models/{name}/train_pairs_per_s": rate, f"models/{name}/train_pairs_per_s_no_mining": plain,
+                        f"models/{name}/train_pairs_per_s": rate, f"models/{name}/train_pairs_per_s_mining_all": every,
+                        f"models/{name}/train_pairs_per_s_no_mining": plain,
                         f"models/{name}/embed_patches_per_s": embed,
                         f"models/{name}/graph_patches_per_s": graph,
                         f"models/{name}/descriptor_size": module.descriptor_size}
-            rows.append((name, bb_params, params, module.descriptor_size, rate, plain, embed, graph))
+            rows.append((name, bb_params, params, module.descriptor_size, rate, every, plain, embed, graph))
     base = rows[0]
-    lines = ["| model | backbone params | total params | descriptor | train pairs/s | vs first | without mining | "
-             "descriptors/s, eager | vs first | descriptors/s, inference graph | vs eager |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
-    lines += [f"| {n} | {bp:,} | {p:,} | {d} | {r:.0f} | {r / base[4]:.2f}x | {q / r:.2f}x faster | {e:.0f} | "
-              f"{e / base[6]:.2f}x | {g:.0f} | {g / e:.2f}x |" for n, bp, p, d, r, q, e, g in rows]
+    lines = ["| model | backbone params | total params | descriptor | train pairs/s | vs first | mining among all | "
+             "without mining | descriptors/s, eager | vs first | descriptors/s, inference graph | vs eager |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    lines += [f"| {n} | {bp:,} | {p:,} | {d} | {r:.0f} | {r / base[4]:.2f}x | {a / r:.2f}x | {q / r:.2f}x | {e:.0f} | "
+              f"{e / base[7]:.2f}x | {g:.0f} | {g / e:.2f}x |" for n, bp, p, d, r, a, q, e, g in rows]
     precision = "bf16 autocast" if bf16 else "float32"
-    return metrics, (f"## Models (CPU, {precision}, training batch {cfg.batch_size} items = "
-                     f"{2 * cfg.batch_size} pairs)\n\n" + "\n".join(lines) + "\n")
+    return metrics, (f"## Models (CPU, {precision}, training batch {cfg.batch_size} positive pairs and as many "
+                     "in-batch negatives; hard negatives among the other side, else as said, rates as ratios)"
+                     "\n\n" + "\n".join(lines) + "\n")

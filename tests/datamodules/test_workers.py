@@ -1,0 +1,39 @@
+"""Loader workers at a lower scheduling priority than training (data.worker_nice)."""
+import os
+
+import pytest
+import torch
+from torch.utils.data import DataLoader, Dataset
+
+from datamodules.errors import DataError
+from datamodules.workers import check_nice, worker_init
+
+
+class Niceness(Dataset):
+    def __len__(self) -> int:
+        return 2
+
+    def __getitem__(self, n: int) -> torch.Tensor:
+        return torch.tensor([os.nice(0), torch.initial_seed() % 2**62])
+
+
+def _worker_values(monkeypatch, seed_workers: str) -> torch.Tensor:
+    """Each item's (niceness, torch seed) from one worker process at niceness +5."""
+    monkeypatch.setenv("PL_SEED_WORKERS", seed_workers)
+    torch.manual_seed(0)  # the loader's base seed
+    return torch.cat(list(DataLoader(Niceness(), batch_size=1, num_workers=1, worker_init_fn=worker_init(5))))
+
+
+def test_workers_run_that_much_nicer_and_keep_lightnings_seeding(monkeypatch):
+    mine = os.nice(0)
+    plain, seeded = _worker_values(monkeypatch, "0"), _worker_values(monkeypatch, "1")
+    assert plain[:, 0].tolist() == seeded[:, 0].tolist() == [min(19, mine + 5)] * 2
+    assert os.nice(0) == mine  # training's own priority is left as it is
+    assert seeded[0, 1] != plain[0, 1]  # seed_everything(workers=True): Lightning's worker seeding still runs
+    assert worker_init(0) is None  # the same priority: no init function, Lightning adds its own
+
+
+def test_bad_niceness_names_the_key():
+    for bad in (-1, 20, 2.5, True):
+        with pytest.raises(DataError, match=r"data.worker_nice=.*integer from 0"):
+            check_nice(bad)
