@@ -14,6 +14,7 @@ world point (mm).
 """
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import torch
@@ -88,16 +89,20 @@ def hard_negative_loss(head: Head, anchors: torch.Tensor, candidates: torch.Tens
                        candidate_places: torch.Tensor, min_distance: float) -> torch.Tensor:
     """The head's loss on each anchor descriptor paired with its hardest negative among `candidates`, summed
     over the head's separately trained parts (`Head.parts`), each choosing its own negatives."""
-    return sum(_hard_negative_loss(part, x, y, anchor_places, candidate_places, min_distance)
-               for (part, x), (_, y) in zip(head.parts(anchors), head.parts(candidates)))
+    return _over_parts(_hard_negative_loss, head, anchors, candidates, anchor_places, candidate_places, min_distance)
 
 
 def other_side_negative_loss(head: Head, da: torch.Tensor, db: torch.Tensor, places_a: torch.Tensor,
                              places_b: torch.Tensor, positive: torch.Tensor, min_distance: float) -> torch.Tensor:
     """The head's loss on each positive pair's a with its hardest negative among the b, and its b with its
     hardest among the a (pairs scored a first), summed over the head's parts as `hard_negative_loss`."""
-    return sum(_other_side_negative_loss(part, x, y, places_a, places_b, positive, min_distance)
-               for (part, x), (_, y) in zip(head.parts(da), head.parts(db)))
+    return _over_parts(_other_side_negative_loss, head, da, db, places_a, places_b, positive, min_distance)
+
+
+def _over_parts(loss: Callable[..., torch.Tensor], head: Head, x: torch.Tensor, y: torch.Tensor, *args
+                ) -> torch.Tensor:
+    """`loss(part, x_part, y_part, *args)` of each of the head's parts (`Head.parts`) on its columns, summed."""
+    return sum(loss(part, px, py, *args) for (part, px), (_, py) in zip(head.parts(x), head.parts(y)))
 
 
 def _scores(head: Head, anchors: torch.Tensor, candidates: torch.Tensor) -> torch.Tensor:

@@ -165,15 +165,16 @@ class DescriptorModule(L.LightningModule):
             cause = "data.negatives=in_batch" if in_batch else f"mining.weight={self.mining.weight}"
             raise DataError(f"{cause}: these training batches carry no places (a, b, label, place_a, place_b as "
                             "datamodules.datasets.TrainPairs gives); set data.negatives=sampled and mining.weight=0")
+        places = [p.flatten(0, 1) for p in batch[3:5]]  # of the a and b patches, where the batch has them
         if in_batch:
-            rows, cols = shuffled_negatives(batch[3].flatten(0, 1), batch[4].flatten(0, 1), self.mining.min_distance)
+            rows, cols = shuffled_negatives(*places, self.mining.min_distance)
             loss = self.head.loss(torch.cat([da, da[rows]]), torch.cat([db, db[cols]]),
                                   torch.cat([y, y.new_zeros(len(rows))]))
         else:
             loss = self.head.loss(da, db, y)
         self.log("train/pair_loss", loss, batch_size=len(y))
         if self.mining.weight:
-            hard = mined_loss(self.head, da, db, batch[3].flatten(0, 1), batch[4].flatten(0, 1), y == 1, self.mining)
+            hard = mined_loss(self.head, da, db, *places, y == 1, self.mining)
             self.log("train/hard_loss", hard, batch_size=len(y))
             loss = loss + self.mining.weight * hard
         self.log("train/loss", loss, prog_bar=True, batch_size=len(y))
