@@ -37,7 +37,7 @@ from datamodules.params import config_params
 from datamodules.scans.sequence import ScanSequence
 from datamodules.storage import check_storage
 from datamodules.tracks import TrackParams
-from datamodules.workers import check_nice, worker_init
+from datamodules.workers import check_nice, loader
 
 SPLITS = ("train", "val", "test")
 # Source options added after caches existed: at these values they change nothing, and are left out of
@@ -310,9 +310,8 @@ class PatchPairDataModule(L.LightningDataModule):
         return self.datasets[split]
 
     def _loader(self, split: str, shuffle: bool) -> DataLoader:
-        return DataLoader(self._dataset(split), batch_size=self.batch_size if shuffle else self.eval_batch_size,
-                          shuffle=shuffle, num_workers=self.num_workers, persistent_workers=self.num_workers > 0,
-                          drop_last=shuffle, worker_init_fn=worker_init(self.worker_nice))
+        return loader(self._dataset(split), self.num_workers, self.worker_nice, shuffle=shuffle, drop_last=shuffle,
+                      batch_size=self.batch_size if shuffle else self.eval_batch_size)
 
     def train_dataloader(self) -> DataLoader:
         items = len(self._dataset("train"))
@@ -326,8 +325,8 @@ class PatchPairDataModule(L.LightningDataModule):
 
     def test_dataloader(self) -> DataLoader:
         """The test pairs' patches, each once (`PairPatches`): the model scores the pairs after describing them."""
-        return DataLoader(PairPatches([self._dataset("test")]), batch_size=self.eval_batch_size,
-                          num_workers=self.num_workers, worker_init_fn=worker_init(self.worker_nice))
+        return loader(PairPatches([self._dataset("test")]), self.num_workers, self.worker_nice, persistent=False,
+                      batch_size=self.eval_batch_size)
 
 
 def _concat(parts: list[dict[str, np.ndarray]]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

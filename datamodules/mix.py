@@ -23,7 +23,7 @@ from torch.utils.data import ConcatDataset, DataLoader, Sampler
 from datamodules.datamodule import SPLITS, PatchPairDataModule
 from datamodules.datasets import PairPatches
 from datamodules.errors import DataError
-from datamodules.workers import check_nice, worker_init
+from datamodules.workers import check_nice, loader
 
 
 class MixDataModule(L.LightningDataModule):
@@ -110,18 +110,16 @@ class MixDataModule(L.LightningDataModule):
         weights = [self.weights[key] for key in self.train_parts]
         if not any(weights):
             raise DataError(f"data.weights={self.weights}: every part with training data has weight 0")
-        return DataLoader(data, batch_size=self.batch_size, sampler=PartSampler(data.cumulative_sizes, weights),
-                          num_workers=self.num_workers, persistent_workers=self.num_workers > 0, drop_last=True,
-                          worker_init_fn=worker_init(self.worker_nice))
+        return loader(data, self.num_workers, self.worker_nice, batch_size=self.batch_size, drop_last=True,
+                      sampler=PartSampler(data.cumulative_sizes, weights))
 
     def val_dataloader(self) -> DataLoader:
-        return DataLoader(self._dataset("val"), batch_size=self.eval_batch_size, num_workers=self.num_workers,
-                          persistent_workers=self.num_workers > 0, worker_init_fn=worker_init(self.worker_nice))
+        return loader(self._dataset("val"), self.num_workers, self.worker_nice, batch_size=self.eval_batch_size)
 
     def test_dataloader(self) -> DataLoader:
         """Every part's test patches, each once (`PairPatches`), as `PatchPairDataModule.test_dataloader`."""
-        return DataLoader(PairPatches(self._dataset("test").datasets), batch_size=self.eval_batch_size,
-                          num_workers=self.num_workers, worker_init_fn=worker_init(self.worker_nice))
+        return loader(PairPatches(self._dataset("test").datasets), self.num_workers, self.worker_nice,
+                      persistent=False, batch_size=self.eval_batch_size)
 
     def _dataset(self, split: str) -> ConcatDataset:
         if split not in self.datasets:

@@ -1,4 +1,4 @@
-"""DataLoader workers that yield the CPU to training (config key `data.worker_nice`).
+"""DataLoader workers that yield the CPU to training (config key `data.worker_nice`), and the loaders built with them.
 
 On a CPU the workers' reading, decoding and augmenting compete with the network's threads, and a parallel
 operation waits for its slowest thread: a worker that takes a core stalls the whole step. Workers at a
@@ -12,6 +12,7 @@ import os
 from collections.abc import Callable
 
 from lightning.fabric.utilities.seed import pl_worker_init_function
+from torch.utils.data import DataLoader, Dataset
 
 from datamodules.errors import DataError
 
@@ -21,6 +22,13 @@ def check_nice(nice: int) -> int:
     if isinstance(nice, bool) or not isinstance(nice, int) or not 0 <= nice <= 19:
         raise DataError(f"data.worker_nice={nice!r}: give an integer from 0 (the workers as training) to 19")
     return nice
+
+
+def loader(dataset: Dataset, num_workers: int, nice: int, *, persistent: bool = True, **options) -> DataLoader:
+    """A DataLoader of `num_workers` workers at `nice` lower priority, kept across epochs if `persistent` (unlike
+    DataLoader's default; never without workers). `options`: the rest of DataLoader's arguments."""
+    return DataLoader(dataset, num_workers=num_workers, persistent_workers=persistent and num_workers > 0,
+                      worker_init_fn=worker_init(nice), **options)
 
 
 def worker_init(nice: int) -> Callable[[int], None] | None:
