@@ -25,6 +25,8 @@ test: true          # test the best checkpoint on the fixed test pairs after fit
 compile: true       # torch.compile the backbone's trunk for the training steps: ~20 s once, then DenseNet steps
                     # 1.2-1.4x faster on a CPU (zoo/module.py compile_training; MatchNet, which it slows,
                     # stays eager); false: eager
+keep_freed_memory: true  # glibc's malloc reuses freed memory instead of mapping large blocks afresh each step
+                         # (zoo/allocator.py): steps ~1.2x faster on a 2-core CPU; false: the C library's default
 optimizer:
   _target_: torch.optim.Adam
   _partial_: true

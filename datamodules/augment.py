@@ -20,6 +20,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import torch
+import torch.nn.functional as F
 
 from datamodules.errors import DataError
 from datamodules.patches import EMPTY
@@ -57,13 +58,12 @@ def augment(patches: torch.Tensor, channels: tuple[str, ...], params: AugmentPar
     for s, cube in enumerate(cubes):
         first = s * len(channels)
         scale = out[:, first:first + len(channels)]
-        occupied = scale[:, :1] != EMPTY  # every channel of a voxel is empty or none is
         if params.jitter:
             if s == 0:
                 most = int(params.jitter / cube * r)  # whole voxels
                 shift = torch.randint(-most, most + 1, (n, 2))
-            voxels = torch.round(shift * (cubes[0] / cube)).long()
-            scale, occupied = _shift(scale, voxels), _shift(occupied, voxels, fill=False)
+            scale = _shift(scale, torch.round(shift * (cubes[0] / cube)).long())
+        occupied = scale[:, :1] != EMPTY  # every channel of a voxel is empty or none is
         if params.dropout:
             keep = torch.rand(n, 1, r, r) >= torch.rand(n, 1, 1, 1) * params.dropout
             occupied = occupied & keep
@@ -81,12 +81,13 @@ def augment(patches: torch.Tensor, channels: tuple[str, ...], params: AugmentPar
     return out
 
 
-def _shift(x: torch.Tensor, shift: torch.Tensor, fill: float | bool = EMPTY) -> torch.Tensor:
-    """Each image of `x` (N, C, R, R) moved by `shift` (N, 2) voxels (rows, columns), `fill` where uncovered."""
-    n, _, r, _ = x.shape
-    rows = torch.arange(r)[None, :] - shift[:, :1]  # (N, R): source row of each target row
-    cols = torch.arange(r)[None, :] - shift[:, 1:]
-    inside = ((rows >= 0) & (rows < r))[:, :, None] & ((cols >= 0) & (cols < r))[:, None, :]
-    picked = x[torch.arange(n)[:, None, None], :, rows.clamp(0, r - 1)[:, :, None], cols.clamp(0, r - 1)[:, None, :]]
-    picked = picked.permute(0, 3, 1, 2)  # advanced indexing puts the channel axis last
-    return torch.where(inside[:, None], picked, torch.tensor(fill, dtype=x.dtype))
+def _shift(x: torch.Tensor, shift: torch.Tensor) -> torch.Tensor:
+    """Each image of `x` (N, C, R, R) moved by `shift` (N, 2) voxels (rows, columns), `EMPTY` where uncovered:
+    one gather from the images padded by the largest shift."""
+    n, c, r, _ = x.shape
+    most = int(shift.abs().max()) if n else 0
+    width = r + 2 * most
+    padded = F.pad(x, (most,) * 4, value=EMPTY).flatten(2)
+    grid = (torch.arange(r)[:, None] * width + torch.arange(r)).flatten()  # target voxel -> padded, unshifted
+    start = (most - shift[:, 0]) * width + (most - shift[:, 1])
+    return padded.gather(2, (start[:, None] + grid)[:, None].expand(n, c, r * r)).view(n, c, r, r)

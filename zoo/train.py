@@ -21,6 +21,7 @@ from datamodules.configs import CONFIG_DIR
 from datamodules.datamodule import PatchPairDataModule
 from datamodules.errors import DataError
 from datamodules.mix import MixDataModule
+from zoo.allocator import keep_freed_memory
 from zoo.app import clean_errors, write_outputs
 from zoo.checkpoints import check_resume
 from zoo.module import DescriptorModule
@@ -56,6 +57,8 @@ def _divisor(steps: int, near: int) -> int:
 def train(cfg: DictConfig) -> dict[str, float]:
     """Fit and test as configured; returns the metrics written to metrics.json."""
     check_schedule(cfg.trainer)
+    if cfg.keep_freed_memory:
+        keep_freed_memory()
     L.seed_everything(cfg.seed, workers=True)
     run_dir = Path(cfg.paths.output_dir)
     dm: PatchPairDataModule | MixDataModule = instantiate(cfg.data)

@@ -74,7 +74,7 @@ def test_paper_and_default_schedules():
     trainer = default.trainer
     assert (trainer.max_epochs, trainer.max_steps, trainer.val_check_interval) == (-1, 1800, 900)
     assert default.scheduler._target_ == "torch.optim.lr_scheduler.OneCycleLR"
-    assert default.compile and default.data.worker_nice == 10
+    assert default.compile and default.keep_freed_memory and default.data.worker_nice == 10
     assert paper.mining.weight == 0 and dict(default.mining) == asdict(MiningParams())  # code defaults = config
     assert default.mining.candidates == "other_side" and _compose("train", "experiment=long").mining.candidates == "all"
     assert _compose("train", "experiment=ablation").hydra.sweeper.params["data.channels"].count("[") == 3
