@@ -27,6 +27,7 @@ compile: true       # torch.compile the backbone's trunk for the training steps:
                     # stays eager); false: eager
 keep_freed_memory: true  # glibc's malloc reuses freed memory instead of mapping large blocks afresh each step
                          # (zoo/allocator.py): steps ~1.2x faster on a 2-core CPU; false: the C library's default
+                         # (set for the process: later jobs of a one-process multirun keep a true)
 optimizer:
   _target_: torch.optim.Adam
   _partial_: true

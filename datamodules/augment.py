@@ -20,7 +20,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import torch
-import torch.nn.functional as F
+from torch.nn import functional as F
 
 from datamodules.errors import DataError
 from datamodules.patches import EMPTY
@@ -83,8 +83,9 @@ def augment(patches: torch.Tensor, channels: tuple[str, ...], params: AugmentPar
 
 def _shift(x: torch.Tensor, shift: torch.Tensor) -> torch.Tensor:
     """Each image of `x` (N, C, R, R) moved by `shift` (N, 2) voxels (rows, columns), `EMPTY` where uncovered:
-    one gather from the images padded by the largest shift."""
+    one gather from the images padded by the largest shift (at most R: any longer one uncovers the whole image)."""
     n, c, r, _ = x.shape
+    shift = shift.clamp(-r, r)
     most = int(shift.abs().max()) if n else 0
     width = r + 2 * most
     padded = F.pad(x, (most,) * 4, value=EMPTY).flatten(2)

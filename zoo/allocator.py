@@ -6,7 +6,7 @@ freed, and trims the freed top of its heap, so every training step maps its acti
 kernel zeroes each page again on first touch: ~50 000 page faults a step, a sixth of a step's CPU time
 spent in the kernel on a 2-core CPU. With no `mmap` for large blocks and no trimming of the heap, freed
 blocks are reused from one step to the next. The process then holds what its largest step used (training's
-peak resident size 1.4 -> 1.7 GB here).
+peak resident size 1.1-1.2x here: 1.4-1.5 -> 1.65-1.8 GB).
 """
 from __future__ import annotations
 
@@ -17,8 +17,10 @@ M_TRIM_THRESHOLD, M_MMAP_MAX = -1, -4  # mallopt parameters (malloc.h)
 
 
 def keep_freed_memory() -> bool:
-    """Make glibc's `malloc` of this process (and of the processes it forks later) reuse freed memory instead of
-    returning it to the kernel; False, and nothing changed, where the C library is not glibc."""
+    """Make glibc's `malloc` reuse freed memory instead of returning it to the kernel, for the rest of this
+    process and the processes it forks (not those it spawns); threads other than the main one still map
+    blocks larger than their 64 MiB heaps. True where glibc accepted both settings; False, and nothing
+    changed, where the C library is not glibc (an allocator preloaded in its place ignores them)."""
     if platform.libc_ver()[0] != "glibc":
         return False
     mallopt = ctypes.CDLL(None).mallopt

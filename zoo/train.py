@@ -57,8 +57,6 @@ def _divisor(steps: int, near: int) -> int:
 def train(cfg: DictConfig) -> dict[str, float]:
     """Fit and test as configured; returns the metrics written to metrics.json."""
     check_schedule(cfg.trainer)
-    if cfg.keep_freed_memory:
-        keep_freed_memory()
     L.seed_everything(cfg.seed, workers=True)
     run_dir = Path(cfg.paths.output_dir)
     dm: PatchPairDataModule | MixDataModule = instantiate(cfg.data)
@@ -106,6 +104,8 @@ def report(cfg: DictConfig, dm: PatchPairDataModule | MixDataModule, metrics: di
 @clean_errors
 def main(cfg: DictConfig) -> float:
     torch.set_float32_matmul_precision("high")
+    if cfg.keep_freed_memory:  # for the rest of the process, as the line above
+        keep_freed_memory()
     return train(cfg).get("test/fpr95", float("nan"))
 
 

@@ -38,6 +38,8 @@ def test_a_shift_moves_the_image_by_whole_voxels_and_empties_what_it_uncovers():
     assert torch.equal(moved[0, :, 23:33, 25:45], x[0, :, 20:30, 30:50])
     assert (moved[0] != EMPTY).sum() == (x[0] != EMPTY).sum()
     assert (moved[1, :, :5, 30:50] != EMPTY).all() and (moved[1] != EMPTY).sum() == 2 * 5 * 20  # 5 rows left in view
+    assert (_shift(x, torch.tensor([[64, 0], [0, -200]])) == EMPTY).all()  # moved out of view
+    assert _shift(x[:0], torch.zeros(0, 2, dtype=torch.long)).shape == (0, 2, 64, 64)
 
 
 def test_jitter_shifts_within_its_range_and_offsets_depth():
