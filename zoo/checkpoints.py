@@ -11,7 +11,9 @@ import torch
 
 from datamodules.errors import DataError
 from datamodules.keypoints import KeypointParams
+from datamodules.params import config_params
 from datamodules.patches import CHANNELS, PatchParams
+from zoo.mining import MiningParams
 from zoo.module import DescriptorModule
 from zoo.registry import BACKBONES, HEADS
 
@@ -131,7 +133,8 @@ def check_weights(path: str | Path, module: DescriptorModule, state: dict[str, t
 
 
 def check_resume(path: str | Path, module: DescriptorModule) -> None:
-    """A run may resume a checkpoint only of the same model."""
+    """A run may resume a checkpoint only of the same model; another hard-negative rule (`mining`) than the
+    checkpoint recorded is a warning: the remaining steps mine as this run is configured."""
     ckpt = read_checkpoint(path)
     saved = model_config(ckpt["hyper_parameters"], path)
     mine = module.hparams
@@ -144,3 +147,8 @@ def check_resume(path: str | Path, module: DescriptorModule) -> None:
                             f"but this run builds {describe(mine)} with in_channels={mine.get('in_channels')} "
                             f"({key} differs); pick the matching backbone/head/data.channels/data.patch.scales or "
                             "drop ckpt_path")
+    if ckpt["hyper_parameters"].get("mining") is not None:
+        saved_mining = config_params(MiningParams, ckpt["hyper_parameters"]["mining"], f"{path}: mining")
+        if saved_mining != module.mining:
+            warnings.warn(f"{path}: trained with {saved_mining}, resumed with {module.mining}; set mining.* as "
+                          "the checkpoint's to go on with its recipe", stacklevel=2)

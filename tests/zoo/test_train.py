@@ -190,6 +190,10 @@ def test_checkpoint_reloads_to_identical_scores_and_refuses_other_models(cache, 
     other = build_module(compose_train(cache, tmp_path, "backbone=resnet8"), channels, ["depth", "intensity"])
     with pytest.raises(DataError, match=r"checkpoint of DenseNet\+MetricHead .* this run builds ResNet8\+MetricHead"):
         check_resume(tmp_path / "checkpoints" / "last.ckpt", other)
+    hard_all = build_module(compose_train(cache, tmp_path, "mining.candidates=all"), channels, ["depth", "intensity"])
+    with pytest.warns(UserWarning, match=r"trained with MiningParams\(.*candidates='other_side'\), resumed with "
+                                         r"MiningParams\(.*candidates='all'\)"):
+        check_resume(tmp_path / "checkpoints" / "last.ckpt", hard_all)
     with pytest.raises(DataError, match="checkpoint not found"):
         load_module(tmp_path / "nope.ckpt")
 
