@@ -1,4 +1,4 @@
-# python -m zoo.train [backbone=densenet|matchnet|resnet8] [head=metric|hinge] [data=...] [experiment=paper|long]
+# python -m zoo.train [backbone=densenet|matchnet|resnet8] [head=metric|hinge] [data=...] [experiment=paper|sampled|long]
 #   (-m experiment=ablation: the ablation's three runs)
 # (backbone=towers, a network per cube, needs two or more scales, as the default's [1, 2.5]; head=towers, a
 # head per tower, needs backbone=towers)

@@ -133,10 +133,11 @@ def check_weights(path: str | Path, module: DescriptorModule, state: dict[str, t
 
 
 def check_resume(path: str | Path, module: DescriptorModule) -> None:
-    """A run may resume a checkpoint only of the same model; another hard-negative rule (`mining`) than the
-    checkpoint recorded is a warning: the remaining steps mine as this run is configured."""
+    """Refuses a checkpoint of another model; warns where it recorded other `mining` settings (the remaining
+    steps mine as this run is configured). Checkpoints that recorded no `mining` are not compared."""
     ckpt = read_checkpoint(path)
-    saved = model_config(ckpt["hyper_parameters"], path)
+    hparams = ckpt["hyper_parameters"]
+    saved = model_config(hparams, path)
     mine = module.hparams
     if not module.head.uses_last_conv and any(k.startswith("backbone.last.") for k in ckpt["state_dict"]):
         raise DataError(f"{path}: a hinge checkpoint from before hinge models dropped the unused last conv; it "
@@ -147,8 +148,8 @@ def check_resume(path: str | Path, module: DescriptorModule) -> None:
                             f"but this run builds {describe(mine)} with in_channels={mine.get('in_channels')} "
                             f"({key} differs); pick the matching backbone/head/data.channels/data.patch.scales or "
                             "drop ckpt_path")
-    if ckpt["hyper_parameters"].get("mining") is not None:
-        saved_mining = config_params(MiningParams, ckpt["hyper_parameters"]["mining"], f"{path}: mining")
+    if hparams.get("mining") is not None:  # those from before mining.candidates mined among every patch
+        saved_mining = config_params(MiningParams, {"candidates": "all", **hparams["mining"]}, f"{path}: mining")
         if saved_mining != module.mining:
             warnings.warn(f"{path}: trained with {saved_mining}, resumed with {module.mining}; set mining.* as "
-                          "the checkpoint's to go on with its recipe", stacklevel=2)
+                          "the checkpoint's to go on mining as it did", stacklevel=2)

@@ -76,9 +76,11 @@ def test_paper_and_default_schedules():
     assert default.scheduler._target_ == "torch.optim.lr_scheduler.OneCycleLR"
     assert default.compile and default.keep_freed_memory and default.data.worker_nice == 10
     assert paper.mining.weight == 0 and dict(default.mining) == asdict(MiningParams())  # code defaults = config
-    assert default.mining.candidates == "other_side" and _compose("train", "experiment=sampled").mining.candidates == "all"
+    assert default.mining.candidates == "other_side"
+    assert _compose("train", "experiment=sampled").mining.candidates == "all"
     long = _compose("train", "experiment=long")  # the default recipe, longer
-    assert (long.data.negatives, long.mining.candidates, long.trainer.max_steps) == ("in_batch", "other_side", 3600)
+    assert (long.data.negatives, long.data.batch_size, long.mining.candidates, long.trainer.max_steps) == (
+        "in_batch", 64, "other_side", 3600)
     assert _compose("train", "experiment=ablation").hydra.sweeper.params["data.channels"].count("[") == 3
 
 

@@ -3,6 +3,7 @@ import json
 import re
 import subprocess
 import sys
+import warnings
 from copy import deepcopy
 
 import lightning as L
@@ -190,10 +191,21 @@ def test_checkpoint_reloads_to_identical_scores_and_refuses_other_models(cache, 
     other = build_module(compose_train(cache, tmp_path, "backbone=resnet8"), channels, ["depth", "intensity"])
     with pytest.raises(DataError, match=r"checkpoint of DenseNet\+MetricHead .* this run builds ResNet8\+MetricHead"):
         check_resume(tmp_path / "checkpoints" / "last.ckpt", other)
+    last = tmp_path / "checkpoints" / "last.ckpt"
+    same = build_module(cfg, channels, ["depth", "intensity"])
     hard_all = build_module(compose_train(cache, tmp_path, "mining.candidates=all"), channels, ["depth", "intensity"])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_resume(last, same)
     with pytest.warns(UserWarning, match=r"trained with MiningParams\(.*candidates='other_side'\), resumed with "
                                          r"MiningParams\(.*candidates='all'\)"):
-        check_resume(tmp_path / "checkpoints" / "last.ckpt", hard_all)
+        check_resume(last, hard_all)
+    old = torch.load(last, weights_only=True)  # as written before mining.candidates: it mined among every patch
+    del old["hyper_parameters"]["mining"]["candidates"]
+    torch.save(old, tmp_path / "old.ckpt")
+    with pytest.warns(UserWarning, match=r"trained with MiningParams\(.*candidates='all'\), resumed with "
+                                         r"MiningParams\(.*candidates='other_side'\)"):
+        check_resume(tmp_path / "old.ckpt", same)
     with pytest.raises(DataError, match="checkpoint not found"):
         load_module(tmp_path / "nope.ckpt")
 
