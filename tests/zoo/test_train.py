@@ -188,10 +188,10 @@ def test_checkpoint_reloads_to_identical_scores_and_refuses_other_models(cache, 
     x, y = torch.rand(5, channels, 64, 64), torch.rand(5, channels, 64, 64)
     with torch.no_grad():
         torch.testing.assert_close(a(x, y), b(x, y), rtol=0, atol=0)
+    last = tmp_path / "checkpoints" / "last.ckpt"
     other = build_module(compose_train(cache, tmp_path, "backbone=resnet8"), channels, ["depth", "intensity"])
     with pytest.raises(DataError, match=r"checkpoint of DenseNet\+MetricHead .* this run builds ResNet8\+MetricHead"):
-        check_resume(tmp_path / "checkpoints" / "last.ckpt", other)
-    last = tmp_path / "checkpoints" / "last.ckpt"
+        check_resume(last, other)
     same = build_module(cfg, channels, ["depth", "intensity"])
     hard_all = build_module(compose_train(cache, tmp_path, "mining.candidates=all"), channels, ["depth", "intensity"])
     with warnings.catch_warnings():
