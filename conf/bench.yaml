@@ -50,12 +50,12 @@ api:
   head: metric
   repeats: 3
 inference:
-  # The inference graph lever by lever (zoo/inference.py) on random patches, FLOPs and share of the matmul peak;
+  # The inference graph lever by lever (zoo/descriptors/inference.py) on random patches, FLOPs and share of the matmul peak;
   # with a checkpoint also FPR95 on the fixed test pairs of `data` by embedding path.
   backbones: ${models.backbones}
   heads: ${models.heads}
   patches: 4096
-  batch: 64         # patches per network call (zoo.inference.CPU_BATCH)
+  batch: 64         # patches per network call (zoo.descriptors.inference.CPU_BATCH)
   compile: true     # also time torch.compile (a few seconds to compile each model)
   repeats: 3
   ckpt: null        # a trained checkpoint or run of `data` for the FPR95 check
@@ -70,7 +70,7 @@ tables:
   backbones: ${models.backbones}
   heads: ${models.heads}
   handcrafted: [fpfh, shot, 3dsc]
-  compile: false                         # torch.compile the learned networks (zoo.inference)
+  compile: false                         # torch.compile the learned networks (zoo.descriptors.inference)
   cap_s: 120                             # cells predicted above this are extrapolated from pilots
   pilot: 256                             # keypoints of the pilots (p and 2p)
   match_size: 1000                       # and an N x N matching column

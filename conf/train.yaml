@@ -23,10 +23,10 @@ seed: 0
 ckpt_path: null     # resume from this checkpoint
 test: true          # test the best checkpoint on the fixed test pairs after fitting
 compile: true       # torch.compile the backbone's trunk for the training steps: ~20 s once, then DenseNet steps
-                    # 1.2-1.4x faster on a CPU (zoo/module.py compile_training; MatchNet, which it slows,
+                    # 1.2-1.4x faster on a CPU (zoo/models/module.py compile_training; MatchNet, which it slows,
                     # stays eager); false: eager
 keep_freed_memory: true  # glibc's malloc reuses freed memory instead of mapping large blocks afresh each step
-                         # (zoo/allocator.py): steps ~1.2x faster on a 2-core CPU; false: the C library's default
+                         # (zoo/cli/allocator.py): steps ~1.2x faster on a 2-core CPU; false: the C library's default
                          # (set for the process: later jobs of a one-process multirun keep a true)
 optimizer:
   _target_: torch.optim.Adam
@@ -39,7 +39,7 @@ scheduler:               # per step; null for a constant learning rate (as the p
   max_lr: 3.0e-3
   total_steps: ${trainer.max_steps}
   pct_start: 0.15
-mining:                  # in-batch hard negatives beside the pairs (zoo/mining.py); weight 0 = off
+mining:                  # in-batch hard negatives beside the pairs (zoo/models/mining.py); weight 0 = off
   weight: 1.0
   min_distance: 2.0      # other places: another track, and another sequence or this far (m), for the hard and the
                          # in-batch negatives (data.negatives=in_batch); keep in step with data.pairs.negative_min_distance

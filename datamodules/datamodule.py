@@ -25,15 +25,33 @@ import numpy as np
 from torch.utils.data import DataLoader, Dataset
 
 from datamodules.augment import AugmentParams
-from datamodules.cache import DEFAULT_CACHE, clear_temporaries, config_hash, load_arrays, save_arrays, write_json
-from datamodules.datasets import NEGATIVES, FixedPairs, PairPatches, PatchStore, TrainPairs
+from datamodules.cache import (
+    DEFAULT_CACHE,
+    clear_temporaries,
+    config_hash,
+    load_arrays,
+    save_arrays,
+    write_json,
+)
+from datamodules.datasets import (
+    NEGATIVES,
+    FixedPairs,
+    PairPatches,
+    PatchStore,
+    TrainPairs,
+)
 from datamodules.errors import DataError
 from datamodules.extraction import EXTRACTION_VERSION
 from datamodules.keypoints import KeypointParams
-from datamodules.pairs import PairParams, evaluation_pairs, negative_pairs, positive_pairs
-from datamodules.patches import CHANNELS, PatchParams
+from datamodules.pairs import (
+    PairParams,
+    evaluation_pairs,
+    negative_pairs,
+    positive_pairs,
+)
 from datamodules.parallel import PartJob, build_sequence, run_jobs
 from datamodules.params import config_params
+from datamodules.patches import CHANNELS, PatchParams
 from datamodules.scans.sequence import ScanSequence
 from datamodules.storage import check_storage
 from datamodules.tracks import TrackParams

@@ -91,13 +91,13 @@ NEGATIVES = ("in_batch", "sampled")  # config key data.negatives: where a traini
 
 class TrainPairs(Dataset):
     """Training items, (a, b, label, place_a, place_b) with each patch's place (`PatchStore.places`, for
-    the model's in-batch negatives: `zoo.mining`), each patch augmented on its own where `augment` is
+    the model's in-batch negatives: `zoo.models.mining`), each patch augmented on its own where `augment` is
     active (`datamodules.augment`). With `negatives`:
 
     - `sampled`: item n is negative pair n and positive pair n // neg_per_pos, a, b (2, C, R, R) and label
       [1, 0]: every batch is balanced, and an epoch is one pass over the negatives;
     - `in_batch`: item n is positive pair n, a, b (1, C, R, R) and label [1]: an epoch is one pass over the
-      positives, and the model pairs patches of other items as negatives (`zoo.mining.shuffled_negatives`),
+      positives, and the model pairs patches of other items as negatives (`zoo.models.mining.shuffled_negatives`),
       so every patch it describes belongs to a positive pair.
     """
 

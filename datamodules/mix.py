@@ -6,7 +6,7 @@ weights of the parts that have training data (whatever the parts' sizes), unifor
 validation and test sets are the parts' sets one after another. All parts must cut the same patches
 (patch definition, keypoint sampling, channels): that is what a checkpoint records and what
 `Descriptor.describe` reproduces. Parts are taken as different places (their place ids never coincide), so
-two parts must not hold the same recording: in-batch mining (`zoo.mining`) would pair a spot with itself.
+two parts must not hold the same recording: in-batch mining (`zoo.models.mining`) would pair a spot with itself.
 
     dm = MixDataModule(parts={"sim": sim_dm, "drive": drive_dm}, weights={"sim": 1, "drive": 1})
 """

@@ -43,3 +43,10 @@ def config_params(cls: type[T], node: Mapping, key: str) -> T:
         raise DataError(f"{key}.{err.full_key}: {str(err.msg).splitlines()[0]}" if err.full_key
                         else f"{key}: {str(err.msg).splitlines()[0]}") from None
     return cls(**{k: tuple(v) if k in tuples else v for k, v in values.items()})
+
+
+def check_choices(values, choices, key: str) -> None:
+    """Every entry of `values` must be one of `choices` (config key `key`)."""
+    unknown = [v for v in values if v not in choices]
+    if unknown:
+        raise DataError(f"{key}: unknown {unknown}; choose from {', '.join(choices)}")

@@ -6,8 +6,7 @@ import sys
 
 import pytest
 
-from tests.conftest import REPO
-from tests.zoo.test_train import SHORT, TINY_DATA
+from tests.conftest import REPO, SHORT, TINY_DATA
 
 
 @pytest.mark.slow

@@ -1,45 +1,5 @@
-"""`python -m zoo.bench [suites=[simulator,icp,patches,models,handcrafted,api,inference,tables,cache,realism]]`: the
-project's benchmarks, figures as ratios to a baseline measured in the same run; writes metrics.json and report.md."""
-from __future__ import annotations
-
-import platform
-from pathlib import Path
-
-import hydra
-import torch
-from omegaconf import DictConfig
-
-from datamodules.configs import CONFIG_DIR
-from zoo.app import check_choices, clean_errors, write_outputs
-from zoo.benchmarks import api, cache, handcrafted, icp, inference, models, patches, realism, simulator, tables
-
-SUITES = {"simulator": simulator.run, "icp": icp.run, "patches": patches.run, "models": models.run,
-          "handcrafted": handcrafted.run, "api": api.run, "inference": inference.run,
-          "tables": tables.run, "cache": cache.run, "realism": realism.run}
-
-
-def cpu_model() -> str:
-    """The CPU's model name (Linux), else the architecture."""
-    cpuinfo = Path("/proc/cpuinfo")
-    if cpuinfo.is_file():
-        for line in cpuinfo.read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    return platform.processor() or platform.machine()
-
-
-@hydra.main(config_path=str(CONFIG_DIR), config_name="bench", version_base="1.3")
-@clean_errors
-def main(cfg: DictConfig) -> None:
-    check_choices(cfg.suites, SUITES, "suites")
-    machine = f"{cpu_model()}, {torch.get_num_threads()} threads, torch {torch.__version__}"
-    metrics, sections = {}, [f"# Benchmarks\n\nmachine: {machine}\n"]
-    for name in cfg.suites:
-        suite_metrics, section = SUITES[name](cfg[name], cfg.data)
-        metrics |= suite_metrics
-        sections.append(section)
-    write_outputs(cfg.paths.output_dir, metrics, "\n".join(sections))
-
+"""`python -m zoo.bench`: the entry point in `zoo.cli.bench`."""
+from zoo.cli.bench import main
 
 if __name__ == "__main__":
     main()

@@ -99,6 +99,6 @@ def import_submodules(package: str, path: list[str]) -> None:
         importlib.import_module(f"{package}.{module.name}")
 
 
-BACKBONES = Registry("backbone", "zoo.backbones")
-HEADS = Registry("head", "zoo.heads")
+BACKBONES = Registry("backbone", "zoo.models.backbones")
+HEADS = Registry("head", "zoo.models.heads")
 HANDCRAFTED = Registry("handcrafted", "zoo.handcrafted")

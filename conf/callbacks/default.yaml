@@ -18,5 +18,5 @@ lr_monitor:
   _target_: lightning.pytorch.callbacks.LearningRateMonitor
   logging_interval: step
 progress_bar:
-  _target_: zoo.progress.StepProgressBar
+  _target_: zoo.models.progress.StepProgressBar
   refresh_rate: 20

@@ -13,16 +13,7 @@ from datamodules.datasets import PairPatches, PatchStore
 from datamodules.errors import DataError
 from datamodules.patches import PatchParams
 from datamodules.scans.synthetic.sequence import SyntheticSequence
-from tests.conftest import REPO
-
-TINY = {"keypoints": {"radius": 1.5}, "pairs": {"test_pairs": 400, "val_pairs": 200}}
-
-
-def tiny(cache_dir, **kwargs) -> PatchPairDataModule:
-    args = {"source": functools.partial(SyntheticSequence, frames=5), "sequence_arg": "seed",
-            "sequences": {"train": [0], "val": [1], "test": [2]}, "cache_dir": cache_dir, "num_workers": 0,
-            "batch_size": 8, "eval_batch_size": 16, "extract_workers": 1, **TINY, **kwargs}
-    return PatchPairDataModule(**args)
+from tests.conftest import REPO, tiny
 
 
 @pytest.fixture(scope="module")

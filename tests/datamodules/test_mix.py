@@ -12,9 +12,8 @@ from hydra.utils import instantiate
 from datamodules.datamodule import PatchPairDataModule
 from datamodules.errors import DataError
 from datamodules.mix import MixDataModule, PartSampler
-from tests.conftest import REPO
-from tests.datamodules.test_datamodule import tiny
-from zoo.train import train
+from tests.conftest import REPO, tiny
+from zoo.cli.train import train
 
 
 def _part(cache, seeds, **kwargs) -> PatchPairDataModule:

@@ -12,13 +12,24 @@ from scipy.spatial.transform import Rotation
 from datamodules.errors import DataError
 from datamodules.scans.scan import Scan
 from datamodules.scans.synthetic.sequence import SyntheticSequence
-from tests.conftest import REPO
-from tests.zoo.test_api import DATA
+from tests.conftest import DATA, REPO
 from zoo import Descriptor
-from zoo.align import align_objects
-from zoo.alignment import RansacParams, kabsch, motion_errors, ransac, transform
-from zoo.module import DescriptorModule
-from zoo.objects import ObjectParams, SceneObject, cluster_objects, clusters, instance_objects
+from zoo.cli.align import align_objects
+from zoo.evaluation.alignment import (
+    RansacParams,
+    kabsch,
+    motion_errors,
+    ransac,
+    transform,
+)
+from zoo.evaluation.objects import (
+    ObjectParams,
+    SceneObject,
+    cluster_objects,
+    clusters,
+    instance_objects,
+)
+from zoo.models.module import DescriptorModule
 
 
 def _motion(angles, translation) -> np.ndarray:

@@ -1,4 +1,4 @@
-"""The C allocator kept from handing freed memory back (zoo.allocator), in a process of its own."""
+"""The C allocator kept from handing freed memory back (zoo.cli.allocator), in a process of its own."""
 import json
 import platform
 import subprocess
@@ -16,7 +16,7 @@ from tests.conftest import REPO
 SCRIPT = """
 import ctypes, json
 import torch
-from zoo.allocator import keep_freed_memory
+from zoo.cli.allocator import keep_freed_memory
 
 class Info(ctypes.Structure):
     _fields_ = [(name, ctypes.c_size_t) for name in ("arena", "ordblks", "smblks", "hblks", "hblkhd", "usmblks",

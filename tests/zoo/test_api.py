@@ -11,16 +11,11 @@ from datamodules.errors import DataError
 from datamodules.keypoints import KeypointParams, select_keypoints
 from datamodules.patches import PatchExtractor, PatchParams, decode
 from datamodules.scans.synthetic.sequence import SyntheticSequence
-from tests.zoo.test_train import SHORT, compose_train
+from tests.conftest import SHORT, compose_train, untrained
 from zoo import Descriptor, Features, Matches
-from zoo.learned import LearnedDescriptor
-from zoo.matching import top_k_matches
-from zoo.module import DescriptorModule
-from zoo.train import train
-
-DATA = {"name": "test", "sensor": "hdl64e", "patch": {"cube_size": 1.6, "resolution": 64, "frame": "view",
-                                                       "grid_factor": 1.0},
-        "keypoints": {"radius": 1.5, "min_points": 100}, "channels": ["depth", "intensity"], "trained_on": []}
+from zoo.cli.train import train
+from zoo.descriptors.learned import LearnedDescriptor
+from zoo.descriptors.matching import top_k_matches
 
 
 @pytest.fixture(scope="module")
@@ -43,15 +38,6 @@ def run16(tmp_path_factory):
 def scans():
     seq = SyntheticSequence("hdl64e", seed=7, frames=2)
     return seq[0], seq[1]
-
-
-def untrained(backbone: str, head: str, **patch) -> LearnedDescriptor:
-    """Seed-0 weights, fp32; `patch` overrides fields of DATA's patch definition."""
-    torch.manual_seed(0)
-    in_channels = 2 * len(patch.get("scales", [1.0]))
-    module = DescriptorModule({"name": backbone}, {"name": head}, in_channels,
-                              data={**DATA, "patch": {**DATA["patch"], **patch}})
-    return LearnedDescriptor(module, f"{backbone}+{head}", precision="fp32")
 
 
 def test_load_describes_a_scan_reproducibly_with_the_recorded_definition(run, scans):
@@ -191,8 +177,8 @@ def _resave(run, tmp_path, edit) -> str:
     return str(path)
 
 
-@pytest.mark.parametrize("key,target", [("backbone", "zoo.module.np.save"), ("head", "numpy.save"),
-                                        ("backbone", "zoo.backbones.densenet.torch.save")])
+@pytest.mark.parametrize("key,target", [("backbone", "zoo.models.module.np.save"), ("head", "numpy.save"),
+                                        ("backbone", "zoo.models.backbones.densenet.torch.save")])
 def test_crafted_targets_in_a_checkpoint_are_refused(run, tmp_path, key, target):
     def craft(hp):
         hp[key] = {"_target_": target, "file": str(tmp_path / "written.npy"), "arr": [1]}
@@ -204,9 +190,9 @@ def test_crafted_targets_in_a_checkpoint_are_refused(run, tmp_path, key, target)
 
 def test_a_checkpoint_from_before_the_registry_loads_with_a_warning(run16, tmp_path, scans):
     def old_style(hp):
-        hp["backbone"] = {"_target_": "zoo.backbones.densenet.DenseNet", **{k: v for k, v in hp["backbone"].items()
+        hp["backbone"] = {"_target_": "zoo.models.backbones.densenet.DenseNet", **{k: v for k, v in hp["backbone"].items()
                                                                             if k != "name"}}
-        hp["head"] = {"_target_": "zoo.heads.metric.MetricHead", "hidden": hp["head"]["hidden"]}
+        hp["head"] = {"_target_": "zoo.models.heads.metric.MetricHead", "hidden": hp["head"]["hidden"]}
         del hp["data"]
 
     with pytest.warns(UserWarning) as caught:

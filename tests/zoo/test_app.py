@@ -4,7 +4,7 @@ import json
 import pytest
 from omegaconf import OmegaConf
 
-from zoo.app import clean_errors, write_outputs
+from zoo.cli.app import clean_errors, write_outputs
 
 
 def test_metrics_json_is_valid_json_with_null_for_values_not_computed(tmp_path, capsys):

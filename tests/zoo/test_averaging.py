@@ -6,7 +6,7 @@ import torch
 from lightning.pytorch.callbacks import Callback
 
 from datamodules.errors import DataError
-from zoo.averaging import WeightAverage
+from zoo.models.averaging import WeightAverage
 
 
 class Line(L.LightningModule):

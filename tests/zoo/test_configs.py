@@ -10,9 +10,9 @@ from omegaconf import OmegaConf
 
 from datamodules.errors import DataError
 from tests.conftest import REPO
-from zoo.mining import MiningParams
+from zoo.cli.train import build_module
+from zoo.models.mining import MiningParams
 from zoo.registry import BACKBONES, HEADS
-from zoo.train import build_module
 
 CONF = REPO / "conf"
 EXPERIMENTS = sorted(p.stem for p in (CONF / "experiment").glob("*.yaml"))

@@ -5,10 +5,10 @@ import torch
 
 from datamodules.errors import DataError
 from datamodules.scans.synthetic.sequence import SyntheticSequence
-from tests.zoo.test_api import untrained
+from tests.conftest import untrained
 from zoo import Descriptor
-from zoo.ensemble import Ensemble
-from zoo.methods import method_name
+from zoo.descriptors.ensemble import Ensemble
+from zoo.evaluation.methods import method_name
 
 
 @pytest.fixture(scope="module")

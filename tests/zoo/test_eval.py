@@ -9,10 +9,9 @@ import torch
 
 from datamodules.errors import DataError
 from datamodules.patches import PatchParams
-from tests.conftest import REPO
-from tests.zoo.test_train import SHORT, TINY_DATA
-from zoo.eval import check_patch
-from zoo.methods import checkpoint_files, method_name
+from tests.conftest import REPO, SHORT, TINY_DATA
+from zoo.evaluation.data import check_patch
+from zoo.evaluation.methods import checkpoint_files, method_name
 
 MODEL = "DenseNet+MetricHead (1.6+4 m cubes)"  # the default model, named with its patch's cubes
 
@@ -114,8 +113,8 @@ def test_missing_or_foreign_checkpoint(tmp_path):
     res = _run("zoo.eval", f"ckpts=[{tmp_path / 'nope.ckpt'}]", f"hydra.run.dir={tmp_path / 'a'}")
     assert res.returncode == 2 and "checkpoint not found" in res.stderr and "Traceback" not in res.stderr
     bad = tmp_path / "bad.ckpt"
-    torch.save({"hyper_parameters": {"backbone": {"_target_": "zoo.backbones.resnet8.ResNet8"},
-                                     "head": {"_target_": "zoo.heads.metric.MetricHead"}},
+    torch.save({"hyper_parameters": {"backbone": {"_target_": "zoo.models.backbones.resnet8.ResNet8"},
+                                     "head": {"_target_": "zoo.models.heads.metric.MetricHead"}},
                 "state_dict": {"backbone.trunk.0.weight": torch.zeros(3)}}, bad)
     res = _run("zoo.eval", f"ckpts=[{bad}]", f"hydra.run.dir={tmp_path / 'b'}")
     assert res.returncode == 2 and "Traceback" not in res.stderr

@@ -7,10 +7,9 @@ import numpy as np
 import pytest
 import torch
 
-from tests.conftest import REPO
-from tests.zoo.test_api import DATA
-from zoo.export import export
-from zoo.module import DescriptorModule
+from tests.conftest import DATA, REPO
+from zoo.cli.export import export
+from zoo.models.module import DescriptorModule
 from zoo.registry import BACKBONES, HEADS
 
 MODELS = [*((b, h) for b in BACKBONES.names() for h in HEADS.names() if h != "towers" or b == "towers"),

@@ -3,9 +3,9 @@ import open3d as o3d
 import pytest
 
 from zoo.handcrafted.neighbourhoods import normals
-from zoo.registry import HANDCRAFTED
 from zoo.handcrafted.shape_context import azimuth_shifts, shape_context_3d
 from zoo.handcrafted.shot import shot
+from zoo.registry import HANDCRAFTED
 
 
 def _plane(n=4000, seed=0):

@@ -4,10 +4,10 @@ import torch
 from torch import nn
 
 from datamodules.patches import decode
-from zoo.checkpoints import default_data_info
-from zoo.inference import CompiledGraph, inference_graph
-from zoo.learned import LearnedDescriptor
-from zoo.module import DescriptorModule
+from zoo.descriptors.inference import CompiledGraph, inference_graph
+from zoo.descriptors.learned import LearnedDescriptor
+from zoo.models.checkpoints import default_data_info
+from zoo.models.module import DescriptorModule
 
 MODELS = [*((b, h) for b in ("densenet", "matchnet", "resnet8", "towers") for h in ("metric", "hinge")),
           ("towers", "towers")]

@@ -3,7 +3,7 @@ import math
 import pytest
 import torch
 
-from zoo.metrics import FPR95, fpr_at_tpr
+from zoo.models.metrics import FPR95, fpr_at_tpr
 
 
 def test_fpr95_on_a_hand_built_list():

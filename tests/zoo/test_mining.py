@@ -3,11 +3,18 @@ import pytest
 import torch
 
 from datamodules.errors import DataError
-from zoo.heads.hinge import HingeHead
-from zoo.heads.towers import TowersHead
-from zoo.mining import (MiningParams, _hard_negative_loss, _other_side_negative_loss, hard_negative_loss,
-                        hardest_negatives, mined_loss, shuffled_negatives)
-from zoo.module import DescriptorModule
+from zoo.models.heads.hinge import HingeHead
+from zoo.models.heads.towers import TowersHead
+from zoo.models.mining import (
+    MiningParams,
+    _hard_negative_loss,
+    _other_side_negative_loss,
+    hard_negative_loss,
+    hardest_negatives,
+    mined_loss,
+    shuffled_negatives,
+)
+from zoo.models.module import DescriptorModule
 
 # places: sequence, track, world x, y, z (mm)
 ANCHORS = torch.tensor([[0, 0, 0, 0, 0], [0, 1, 10_000, 0, 0], [1, 2, 50_000, 0, 0]])
@@ -73,7 +80,7 @@ def test_blocks_of_anchors_choose_as_one_block(monkeypatch):
     head = HingeHead(descriptor_size=2, trunk_size=2, dim=2, margin=100.0)
     whole = hard_negative_loss(head, *_descriptors(), ANCHORS, CANDIDATES, min_distance=2.0)
     for pairs in (1, 10):  # blocks of one anchor; of two, the last one short
-        monkeypatch.setattr("zoo.mining.BLOCK_PAIRS", pairs)
+        monkeypatch.setattr("zoo.models.mining.BLOCK_PAIRS", pairs)
         torch.testing.assert_close(hard_negative_loss(head, *_descriptors(), ANCHORS, CANDIDATES, min_distance=2.0),
                                    whole)
 

@@ -2,13 +2,13 @@ import pytest
 import torch
 
 from datamodules.errors import DataError
-from zoo.backbones.base import Backbone
-from zoo.backbones.densenet import DenseNet
-from zoo.backbones.matchnet import MatchNet
-from zoo.backbones.resnet8 import ResNet8
-from zoo.heads.hinge import HingeHead
-from zoo.heads.metric import MetricHead
-from zoo.module import DescriptorModule
+from zoo.models.backbones.base import Backbone
+from zoo.models.backbones.densenet import DenseNet
+from zoo.models.backbones.matchnet import MatchNet
+from zoo.models.backbones.resnet8 import ResNet8
+from zoo.models.heads.hinge import HingeHead
+from zoo.models.heads.metric import MetricHead
+from zoo.models.module import DescriptorModule
 
 BACKBONES = {"densenet": (DenseNet, 256), "matchnet": (MatchNet, 4096), "resnet8": (ResNet8, 256)}
 
@@ -65,10 +65,10 @@ def test_models_are_built_by_registered_name_only():
     with pytest.raises(DataError, match="backbone: unknown backbone 'os.system'; choose from densenet, matchnet"):
         DescriptorModule({"name": "os.system"}, {"name": "metric"})
     with pytest.raises(DataError, match="backbone: expected a mapping with a `name`"):
-        DescriptorModule({"_target_": "zoo.backbones.densenet.DenseNet"}, {"name": "metric"})
+        DescriptorModule({"_target_": "zoo.models.backbones.densenet.DenseNet"}, {"name": "metric"})
 
 
-@pytest.mark.parametrize("target", ["zoo.module.np.save", "torch.optim.sgd.torch.save", "torch.optim.adam",
+@pytest.mark.parametrize("target", ["zoo.models.module.np.save", "torch.optim.sgd.torch.save", "torch.optim.adam",
                                     "os.system", "torch.save"])
 def test_optimizer_targets_must_name_an_optimizer_class(target):
     with pytest.raises(DataError, match="optimizer: refusing to instantiate"):

@@ -1,6 +1,6 @@
 import numpy as np
 
-from zoo.observations import on_horizontal_surface
+from zoo.evaluation.observations import on_horizontal_surface
 
 
 def test_points_on_road_and_roof_are_horizontal_and_on_a_wall_or_ramp_are_not():

@@ -3,7 +3,7 @@ import lightning as L
 import pytest
 from lightning.pytorch.demos.boring_classes import BoringModel
 
-from zoo.progress import StepProgressBar
+from zoo.models.progress import StepProgressBar
 
 
 @pytest.mark.parametrize("max_steps, max_epochs, last_total", [(5, 1, 5), (70, 2, 6), (-1, 1, 64)])

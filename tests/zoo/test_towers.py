@@ -5,9 +5,9 @@ import pytest
 import torch
 
 from datamodules.errors import DataError
-from zoo.backbones.densenet import DenseNet
-from zoo.backbones.towers import Towers
-from zoo.module import DescriptorModule
+from zoo.models.backbones.densenet import DenseNet
+from zoo.models.backbones.towers import Towers
+from zoo.models.module import DescriptorModule
 
 
 def test_each_tower_sees_only_its_scale_and_is_the_plain_backbone():

@@ -10,40 +10,23 @@ import lightning as L
 import numpy as np
 import pytest
 import torch
-from hydra import compose, initialize_config_dir
-from hydra.core.hydra_config import HydraConfig
 from hydra.errors import MissingConfigException
 from hydra.utils import instantiate
 from torch._dynamo.exc import BackendCompilerFailed
 from torchmetrics.functional.classification import binary_auroc
 
 from datamodules.errors import DataError
-from tests.conftest import REPO
-from zoo.checkpoints import check_resume, load_module
-from zoo.metrics import fpr_at_tpr
-from zoo.mining import MiningParams
-from zoo.module import DescriptorModule
-from zoo.train import build_module, train
-
-TINY_DATA = ["data.source.frames=5", "data.sequences.train=[0]", "data.sequences.val=[1]",
-             "data.sequences.test=[2]", "data.pairs.test_pairs=256", "data.pairs.val_pairs=128",
-             "data.keypoints.radius=1.5", "data.num_workers=0", "data.batch_size=8", "data.eval_batch_size=64"]
-SHORT = ["trainer.max_steps=4", "trainer.val_check_interval=2", "trainer.limit_val_batches=1",
-         "trainer.enable_model_summary=false", "callbacks.progress_bar.refresh_rate=0",
-         "compile=false"]  # eager: torch.compile's seconds would outlast these few steps
+from tests.conftest import REPO, SHORT, TINY_DATA, compose_train
+from zoo.cli.train import build_module, train
+from zoo.models.checkpoints import check_resume, load_module
+from zoo.models.metrics import fpr_at_tpr
+from zoo.models.mining import MiningParams
+from zoo.models.module import DescriptorModule
 
 
 @pytest.fixture(scope="module")
 def cache(tmp_path_factory):
     return tmp_path_factory.mktemp("cache")
-
-
-def compose_train(cache, run_dir, *overrides):
-    with initialize_config_dir(str(REPO / "conf"), version_base="1.3"):
-        cfg = compose("train", overrides=[*TINY_DATA, f"paths.cache_dir={cache}", f"paths.output_dir={run_dir}",
-                                          "compile=false", *overrides], return_hydra_config=True)
-    HydraConfig.instance().set_config(cfg)
-    return cfg
 
 
 @pytest.mark.parametrize("backbone", ["densenet", "matchnet", "resnet8"])
@@ -93,7 +76,7 @@ def test_a_test_limited_to_its_first_batch_scores_the_pairs_they_complete(cache,
     assert np.isfinite(metrics["test/fpr95"])  # positives among the pairs (their negatives: see test_datamodule)
 
 
-# MatchNet: its metric head learned nothing before the BatchNorm of its descriptor (zoo/backbones/matchnet.py)
+# MatchNet: its metric head learned nothing before the BatchNorm of its descriptor (zoo/models/backbones/matchnet.py)
 @pytest.mark.parametrize("backbone, negatives", [("resnet8", "in_batch"),  # the default's, compiled as it is
                                                  pytest.param("resnet8", "sampled", marks=pytest.mark.slow),
                                                  pytest.param("matchnet", "sampled", marks=pytest.mark.slow)])

@@ -8,12 +8,13 @@ import torch
 from omegaconf import DictConfig
 
 from datamodules.keypoints import uniform_sample
-from zoo.api import Descriptor, Features
 from zoo.benchmarks.patches import _scan
 from zoo.benchmarks.timing import timed
-from zoo.checkpoints import default_data_info
-from zoo.learned import LearnedDescriptor
-from zoo.module import DescriptorModule
+from zoo.descriptors.base import Descriptor, Features
+from zoo.descriptors.learned import LearnedDescriptor
+from zoo.models.checkpoints import default_data_info
+from zoo.models.module import DescriptorModule
+
 
 def untrained(backbone: str, head: str, **options) -> LearnedDescriptor:
     """An untrained model with the default data description (speed does not depend on the weights);

@@ -13,7 +13,7 @@ from omegaconf import DictConfig, open_dict
 
 from datamodules.datamodule import PatchPairDataModule
 from zoo.benchmarks.models import _train_rate
-from zoo.module import DescriptorModule
+from zoo.models.module import DescriptorModule
 
 KITTI_FRAMES = 43_552  # KITTI odometry sequences 00-21 (00-10: 23,201 with poses; 11-21: 20,351)
 

@@ -9,7 +9,7 @@ from omegaconf import DictConfig
 
 from datamodules.keypoints import uniform_sample
 from zoo.benchmarks.patches import _scan
-from zoo.api import Descriptor
+from zoo.descriptors.base import Descriptor
 
 
 def run(cfg: DictConfig, data: DictConfig) -> tuple[dict[str, float], str]:

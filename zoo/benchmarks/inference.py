@@ -1,5 +1,5 @@
 """Fast CPU inference, lever by lever: descriptors/s of each backbone x head from the eager module (the
-baseline, same run) through the inference graph of `zoo.inference`, FLOPs per patch against this CPU's
+baseline, same run) through the inference graph of `zoo.descriptors.inference`, FLOPs per patch against this CPU's
 measured matmul peak, and, for a trained checkpoint, FPR95 on the fixed test pairs of the inference path
 against the fp32 eager model."""
 from __future__ import annotations
@@ -15,12 +15,11 @@ from omegaconf import DictConfig
 from torch.utils.flop_counter import FlopCounterMode
 
 from datamodules.patches import decode
-from zoo.app import evaluation_data
-from zoo.eval import check_patch
-from zoo.checkpoints import default_data_info
-from zoo.learned import LearnedDescriptor
-from zoo.metrics import fpr_at_tpr
-from zoo.module import DescriptorModule
+from zoo.descriptors.learned import LearnedDescriptor
+from zoo.evaluation.data import check_patch, evaluation_data
+from zoo.models.checkpoints import default_data_info
+from zoo.models.metrics import fpr_at_tpr
+from zoo.models.module import DescriptorModule
 
 Embed = Callable[[torch.Tensor], torch.Tensor]
 
@@ -67,7 +66,7 @@ def levers(module: DescriptorModule, x: torch.Tensor, cfg: DictConfig, bf16: boo
     steps: list[tuple[str, Callable[[], object]]] = [
         ("eager module, fp32, batches of 1024 (baseline)", lambda: embed_all(module.embed, x, 1024))]
     if bf16:
-        steps.append(("+ bf16 autocast (the path before `zoo.inference`)",
+        steps.append(("+ bf16 autocast (the path before `zoo.descriptors.inference`)",
                       lambda: embed_all(module.embed, x, 1024, autocast=True)))
     steps.append(("+ BatchNorm folded, channels_last weights", lambda: embed_all(fp32, x, 1024, autocast=bf16)))
     if bf16:

@@ -1,7 +1,7 @@
 """Model sizes and speed: parameters, eager training pairs/s (hard negatives mined among the other side,
 the default, among every patch, and none) and descriptor patches/s per backbone x head, relative to the
 paper's DenseNet + metric measured in the same run; descriptors/s both of the eager module and of the
-inference graph `LearnedDescriptor` runs (`zoo.inference`), as a ratio. Training items are positive pairs
+inference graph `LearnedDescriptor` runs (`zoo.descriptors.inference`), as a ratio. Training items are positive pairs
 (`data.negatives=in_batch`), two pairs each with its shuffled negative."""
 from __future__ import annotations
 
@@ -12,9 +12,9 @@ import torch
 from omegaconf import DictConfig
 
 from zoo.benchmarks.inference import embed_all, patches_per_s
-from zoo.learned import LearnedDescriptor
-from zoo.mining import MiningParams
-from zoo.module import DescriptorModule
+from zoo.descriptors.learned import LearnedDescriptor
+from zoo.models.mining import MiningParams
+from zoo.models.module import DescriptorModule
 
 
 def _train_rate(module: DescriptorModule, batch: int, steps: int, bf16: bool) -> float:

@@ -23,12 +23,12 @@ from omegaconf import DictConfig
 from datamodules.errors import DataError
 from datamodules.keypoints import uniform_sample
 from datamodules.patches import PatchExtractor
-from zoo.api import Descriptor, Features
 from zoo.benchmarks.api import untrained
 from zoo.benchmarks.patches import _scan
 from zoo.benchmarks.timing import timed
+from zoo.descriptors.base import Descriptor, Features
+from zoo.descriptors.learned import LearnedDescriptor
 from zoo.handcrafted.neighbourhoods import normals
-from zoo.learned import LearnedDescriptor
 from zoo.plots import timing_figure
 
 

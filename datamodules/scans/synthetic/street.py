@@ -11,7 +11,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from datamodules.scans.synthetic.meshes import Mesh, MeshBuilder, blob, box, cylinder, tiles, yaw_matrix
+from datamodules.scans.synthetic.meshes import (
+    Mesh,
+    MeshBuilder,
+    blob,
+    box,
+    cylinder,
+    tiles,
+    yaw_matrix,
+)
 
 GLASS = 0.05
 PLATE = 0.95

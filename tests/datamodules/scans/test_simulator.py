@@ -6,6 +6,7 @@ from hydra.errors import MissingConfigException
 from datamodules.errors import DataError
 from datamodules.scans.sensor import SENSOR_CONFIGS, load_sensor
 from datamodules.scans.synthetic.sequence import SyntheticSequence
+from tests.conftest import static_offsets
 
 
 @pytest.fixture(scope="module")
@@ -98,24 +99,15 @@ def test_unknown_sensor():
             compose("simulate", overrides=["sensor=nope", "out=x"])
 
 
-def _static_offsets(scan, seq):
-    """Per return on a static object: distance between its exact surface point and where its reported
-    point lands with the frame's pose, and its azimuth (deg)."""
-    static = np.isin(scan.object_ids, [k for k, c in seq.object_classes.items() if c != "moving_car"])
-    world = scan.points[static].astype(np.float64) @ scan.pose[:3, :3].T + scan.pose[:3, 3]
-    azimuth = np.degrees(np.arctan2(scan.points[static, 1], scan.points[static, 0]))
-    return np.linalg.norm(world - scan.surface[static], axis=1), azimuth
-
-
 def test_motion_distortion_fires_each_column_from_where_the_sensor_was():
     plain, raw = (SyntheticSequence("hdl64e", seed=4, frames=3, motion_distortion=d) for d in (False, True))
     speed = np.linalg.norm(plain.poses[1, :3, 3] - plain.poses[0, :3, 3]) * plain.rate_hz
-    offset, azimuth = _static_offsets(raw[1], raw)
+    offset, azimuth = static_offsets(raw[1], raw)
     front, side, back = (np.abs(azimuth - a) < 10 for a in (0.0, 90.0, 170.0))
     assert np.median(offset[front]) < 0.05  # the frame's pose is the forward-facing one
     assert np.median(offset[side]) == pytest.approx(speed * 0.25 / plain.rate_hz, rel=0.2)
     assert np.median(offset[back]) == pytest.approx(speed * (170 / 360) / plain.rate_hz, rel=0.2)
-    assert np.median(_static_offsets(plain[1], plain)[0]) < 0.05
+    assert np.median(static_offsets(plain[1], plain)[0]) < 0.05
     np.testing.assert_allclose(raw.poses, plain.poses)
 
 

@@ -4,7 +4,7 @@ import pytest
 
 from datamodules.scans.sweep import deskew, sweep_offsets
 from datamodules.scans.synthetic.sequence import SyntheticSequence
-from tests.datamodules.scans.test_simulator import _static_offsets
+from tests.conftest import static_offsets
 
 
 def test_sweep_offsets_turn_clockwise_from_the_seam_behind():
@@ -29,11 +29,11 @@ def test_deskew_moves_each_point_by_its_share_of_the_motion():
 def test_a_raw_simulated_sweep_deskewed_with_its_motion_is_straight():
     raw = SyntheticSequence("hdl64e", seed=4, frames=3, motion_distortion=True)
     scan = raw[1]
-    before, azimuth = _static_offsets(scan, raw)
+    before, azimuth = static_offsets(scan, raw)
     straight = type(scan)(**{**scan.__dict__, "points": deskew(scan.points, raw.sweep_motion(1))})
-    after, _ = _static_offsets(straight, raw)
+    after, _ = static_offsets(straight, raw)
     side = np.abs(azimuth - 90.0) < 10
     assert np.median(before[side]) > 0.15
     assert np.median(after[side]) < 0.05 and np.median(after) < 0.05
     plain = SyntheticSequence("hdl64e", seed=4, frames=3)
-    assert np.percentile(after, 90) == pytest.approx(np.percentile(_static_offsets(plain[1], plain)[0], 90), abs=0.03)
+    assert np.percentile(after, 90) == pytest.approx(np.percentile(static_offsets(plain[1], plain)[0], 90), abs=0.03)
