@@ -9,6 +9,7 @@ import torch
 from torch.utils.data import Dataset
 
 from datamodules.augment import AugmentParams, augment
+from datamodules.batches import IndexedPatch, Pairs, PlacedPairs, PositivePairs
 from datamodules.patches import PatchParams, decode
 from datamodules.storage import PartPatches
 
@@ -90,15 +91,14 @@ NEGATIVES = ("in_batch", "sampled")  # config key data.negatives: where a traini
 
 
 class TrainPairs(Dataset):
-    """Training items, (a, b, label, place_a, place_b) with each patch's place (`PatchStore.places`, for
-    the model's in-batch negatives: `zoo.models.mining`), each patch augmented on its own where `augment` is
-    active (`datamodules.augment`). With `negatives`:
+    """Training items with each patch's place (for the model's in-batch negatives: `zoo.models.mining`),
+    each patch augmented on its own where `augment` is active (`datamodules.augment`). With `negatives`:
 
-    - `sampled`: item n is negative pair n and positive pair n // neg_per_pos, a, b (2, C, R, R) and label
-      [1, 0]: every batch is balanced, and an epoch is one pass over the negatives;
-    - `in_batch`: item n is positive pair n, a, b (1, C, R, R) and label [1]: an epoch is one pass over the
-      positives, and the model pairs patches of other items as negatives (`zoo.models.mining.shuffled_negatives`),
-      so every patch it describes belongs to a positive pair.
+    - `sampled`: item n (`PlacedPairs`) is positive pair n // neg_per_pos and negative pair n, a, b
+      (2, C, R, R) and labels [1, 0]: every batch is balanced, and an epoch is one pass over the negatives;
+    - `in_batch`: item n (`PositivePairs`) is positive pair n, a, b (1, C, R, R) and labels [1]: an epoch is
+      one pass over the positives, and the model pairs patches of other items as negatives
+      (`zoo.models.mining.shuffled_negatives`), so every patch it describes belongs to a positive pair.
     """
 
     def __init__(self, store: PatchStore, positives: np.ndarray, negatives: np.ndarray,
@@ -114,7 +114,7 @@ class TrainPairs(Dataset):
     def __getitem__(self, n: int):
         return self.__getitems__([n])[0]
 
-    def __getitems__(self, items: list[int]) -> list[tuple[torch.Tensor, ...]]:
+    def __getitems__(self, items: list[int]) -> list[PlacedPairs]:
         """A DataLoader batch at once: one store read and one augmentation for all its patches."""
         n = np.asarray(items, np.int64)
         if self.in_batch:
@@ -130,11 +130,12 @@ class TrainPairs(Dataset):
         patches = patches.view(len(n), 2 * k, *patches.shape[1:])
         places = torch.from_numpy(self.store.places(index)).view(len(n), 2 * k, 5)
         label = torch.tensor([1] if self.in_batch else [1, 0])
-        return [(p[:k], p[k:], label, w[:k], w[k:]) for p, w in zip(patches, places)]
+        item = PositivePairs if self.in_batch else PlacedPairs
+        return [item(p[:k], p[k:], label, w[:k], w[k:]) for p, w in zip(patches, places)]
 
 
 class FixedPairs(Dataset):
-    """A fixed evaluation set: item n is pair n, (a, b, label) with a, b (1, C, R, R), label (1,)."""
+    """A fixed evaluation set: item n is pair n (`Pairs`), a, b (1, C, R, R) and labels (1,)."""
 
     def __init__(self, store: PatchStore, pairs: np.ndarray, labels: np.ndarray):
         self.store, self.pairs, self.labels = store, pairs, labels
@@ -142,14 +143,14 @@ class FixedPairs(Dataset):
     def __len__(self) -> int:
         return len(self.pairs)
 
-    def __getitem__(self, n: int):
+    def __getitem__(self, n: int) -> Pairs:
         patches = self.store[self.pairs[n]]
-        return patches[:1], patches[1:], torch.tensor([int(self.labels[n])])
+        return Pairs(patches[:1], patches[1:], torch.tensor([int(self.labels[n])]))
 
 
 class PairPatches(Dataset):
-    """The patches of fixed pair sets, each once: item n is (patch n (C, R, R), n); `pairs` (P, 2) index the
-    items and `labels` (P,) are the sets' pairs one after another. A test describes each patch once and
+    """The patches of fixed pair sets, each once: item n is patch n (C, R, R) and n; `pairs` (P, 2) index the
+    items and `labels` (P,) are the sets' pairs one after another (`IndexedPatch`). A test describes each patch once and
     scores the pairs from the descriptors: the simulated test's 100,000 pairs hold ~10,000 patches. Items
     come in the order the pairs first name them, so the first batches complete the first (shuffled,
     balanced) pairs, as `limit_test_batches` or `fast_dev_run` need."""
@@ -175,7 +176,7 @@ class PairPatches(Dataset):
     def __getitem__(self, n: int):
         return self.__getitems__([n])[0]
 
-    def __getitems__(self, items: list[int]) -> list[tuple[torch.Tensor, int]]:
+    def __getitems__(self, items: list[int]) -> list[IndexedPatch]:
         """A DataLoader batch at once: one store read per set."""
         n = np.asarray(items, np.int64)
         part = np.searchsorted(self.ends, n, side="right")
@@ -184,5 +185,5 @@ class PairPatches(Dataset):
             where = np.flatnonzero(part == p)
             local = n[where] - (self.ends[p - 1] if p else 0)
             for k, patch in zip(where, self.stores[p][self.rows[p][local]]):
-                out[k] = (patch, int(n[k]))
+                out[k] = IndexedPatch(patch, int(n[k]))
         return out

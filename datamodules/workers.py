@@ -32,7 +32,7 @@ def loader(dataset: Dataset, num_workers: int, nice: int, *, persistent: bool = 
 
 
 def worker_init(nice: int) -> Callable[[int], None] | None:
-    """A DataLoader `worker_init_fn` that raises each worker's niceness by `nice` (0: None, as before)."""
+    """A DataLoader `worker_init_fn` that raises each worker's niceness by `nice` (0: None, the workers keep training's priority)."""
     return functools.partial(_lower_priority, nice) if nice else None
 
 

@@ -9,7 +9,8 @@ from tests.conftest import REPO
 
 # (group prefix, layer): a module's group is the longest prefix naming it
 LAYERS = {"datamodules": 0, "zoo.registry": 1, "zoo.plots": 1, "zoo.handcrafted": 2, "zoo.models": 2,
-          "zoo.descriptors": 3, "zoo.evaluation": 4, "zoo.benchmarks": 5, "zoo.cli": 6, "zoo": 7}
+          "zoo.descriptors": 3, "zoo.registration": 4, "zoo.evaluation": 5, "zoo.benchmarks": 6, "zoo.cli": 7,
+          "zoo": 8}
 
 
 def module_name(path: Path) -> str:

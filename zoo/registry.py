@@ -27,7 +27,8 @@ class Registry:
         self._info: dict[str, dict] = {}
 
     def register(self, name: str, **info) -> Callable[[Any], Any]:
-        """Decorator adding a class or function under `name`."""
+        """Decorator adding a class or function under `name`, with metadata `info` (`receives`: the names
+        of what its builder knows, e.g. a backbone's patch `scales`, that it takes as arguments)."""
 
         def add(entry: Any) -> Any:
             if name in self._entries and self._entries[name] is not entry:
@@ -53,14 +54,15 @@ class Registry:
 
     def build(self, config: dict, key: str, optional: dict | None = None, **kwargs) -> Any:
         """The entry named by `config["name"]`, called with the config's other keys, `kwargs`, and those
-        of `optional` that its signature names; a config without a name or with arguments the entry does
-        not take is a `DataError` naming `key`."""
+        of `optional` that it was registered to receive (`register(name, receives=(...))`); a config
+        without a name or with arguments the entry does not take is a `DataError` naming `key`."""
         if not isinstance(config, dict) or not isinstance(config.get("name"), str):
             raise DataError(f"{key}: expected a mapping with a `name` (one of {', '.join(self.names())})")
         entry = self.get(config["name"], key)
         params = {k: v for k, v in config.items() if k != "name"}
         signature = inspect.signature(entry)
-        kwargs = {k: v for k, v in (optional or {}).items() if k in signature.parameters} | kwargs
+        receives = self._info[config["name"]].get("receives", ())
+        kwargs = {k: v for k, v in (optional or {}).items() if k in receives} | kwargs
         clash = sorted(set(params) & set(kwargs))
         if clash:
             raise DataError(f"{key}.{clash[0]}: set by the model (from the data or the backbone); remove it")
@@ -85,12 +87,9 @@ class Registry:
         return self._info[name]
 
     def name_of(self, entry: Any) -> str | None:
-        """The registered name of `entry`, or of the entry whose import path is the string `entry`."""
+        """The registered name of `entry`, or None."""
         self._load()
-        for name, known in self._entries.items():
-            if known is entry or f"{known.__module__}.{known.__qualname__}" == entry:
-                return name
-        return None
+        return next((name for name, known in self._entries.items() if known is entry), None)
 
 
 def import_submodules(package: str, path: list[str]) -> None:

@@ -1,5 +1,5 @@
 # Lightning's DDP; on CPU with the gloo backend (`trainer.accelerator=gpu` and nccl on GPUs).
-# Several nodes: trainer.num_nodes=N, launched by SLURM (hydra/launcher=slurm, README) or torchrun.
+# Several nodes: trainer.num_nodes=N, launched by SLURM (hydra/launcher=slurm) or torchrun.
 defaults:
   - cpu
   - _self_

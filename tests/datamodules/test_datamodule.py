@@ -8,6 +8,7 @@ from hydra.errors import InstantiationException
 from hydra.utils import instantiate
 
 from datamodules import datamodule
+from datamodules.batches import PlacedPairs, PositivePairs
 from datamodules.datamodule import PatchPairDataModule
 from datamodules.datasets import PairPatches, PatchStore
 from datamodules.errors import DataError
@@ -25,7 +26,9 @@ def prepared(tmp_path_factory):
 
 
 def test_training_items_are_balanced_and_carry_their_places(prepared):
-    a, b, y, place_a, place_b = next(iter(prepared.train_dataloader()))
+    batch = next(iter(prepared.train_dataloader()))
+    assert type(batch) is PlacedPairs
+    a, b, y, place_a, place_b = batch
     assert a.shape == b.shape == (8, 2, 2, 64, 64) and place_a.shape == place_b.shape == (8, 2, 5)
     assert (y == torch.tensor([1, 0])).all()
     ds = prepared.datasets["train"]
@@ -42,7 +45,9 @@ def test_in_batch_training_items_are_positive_pairs_alone(prepared):
     dm = tiny(prepared.cache_root.parent)  # the default; the same cache: not part of its key
     dm.setup()
     assert dm.cache_dir == prepared.cache_dir
-    a, b, y, place_a, place_b = next(iter(dm.train_dataloader()))
+    batch = next(iter(dm.train_dataloader()))
+    assert type(batch) is PositivePairs  # the model tells the kind of batch by its type
+    a, b, y, place_a, place_b = batch
     assert a.shape == b.shape == (8, 1, 2, 64, 64) and place_a.shape == place_b.shape == (8, 1, 5)
     assert (y == 1).all()
     ds = dm.datasets["train"]

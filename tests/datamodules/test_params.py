@@ -4,9 +4,9 @@ from omegaconf import OmegaConf
 
 from datamodules.errors import DataError
 from datamodules.params import config_params
-from zoo.evaluation.alignment import RansacParams
 from zoo.evaluation.objects import ObjectParams
-from zoo.evaluation.registration import RegistrationParams
+from zoo.registration.motion import RansacParams
+from zoo.registration.pair import RegistrationParams
 
 
 def test_config_values_are_converted_to_their_field_types_or_name_their_key():

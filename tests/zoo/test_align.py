@@ -15,13 +15,6 @@ from datamodules.scans.synthetic.sequence import SyntheticSequence
 from tests.conftest import DATA, REPO
 from zoo import Descriptor
 from zoo.cli.align import align_objects
-from zoo.evaluation.alignment import (
-    RansacParams,
-    kabsch,
-    motion_errors,
-    ransac,
-    transform,
-)
 from zoo.evaluation.objects import (
     ObjectParams,
     SceneObject,
@@ -30,6 +23,13 @@ from zoo.evaluation.objects import (
     instance_objects,
 )
 from zoo.models.module import DescriptorModule
+from zoo.registration.motion import (
+    RansacParams,
+    kabsch,
+    motion_errors,
+    ransac,
+    transform,
+)
 
 
 def _motion(angles, translation) -> np.ndarray:

@@ -1,6 +1,5 @@
 """The public `Descriptor` interface: load, describe, score and match, learned and handcrafted alike."""
 import shutil
-import warnings
 
 import numpy as np
 import open3d as o3d
@@ -11,11 +10,12 @@ from datamodules.errors import DataError
 from datamodules.keypoints import KeypointParams, select_keypoints
 from datamodules.patches import PatchExtractor, PatchParams, decode
 from datamodules.scans.synthetic.sequence import SyntheticSequence
-from tests.conftest import SHORT, compose_train, untrained
+from tests.conftest import DATA, SHORT, compose_train, untrained
 from zoo import Descriptor, Features, Matches
 from zoo.cli.train import train
 from zoo.descriptors.learned import LearnedDescriptor
 from zoo.descriptors.matching import top_k_matches
+from zoo.models.module import DescriptorModule
 
 
 @pytest.fixture(scope="module")
@@ -23,14 +23,6 @@ def run(tmp_path_factory):
     """A briefly trained default model (DenseNet + metric) and its run directory."""
     out = tmp_path_factory.mktemp("run")
     train(compose_train(tmp_path_factory.mktemp("cache"), out, *SHORT, "test=false"))
-    return out
-
-
-@pytest.fixture(scope="module")
-def run16(tmp_path_factory):
-    """The same with the 1.6 m cube alone: the patch of checkpoints from before `data` was recorded."""
-    out = tmp_path_factory.mktemp("run16")
-    train(compose_train(tmp_path_factory.mktemp("cache"), out, *SHORT, "test=false", "data.patch.scales=[1]"))
     return out
 
 
@@ -183,28 +175,26 @@ def test_crafted_targets_in_a_checkpoint_are_refused(run, tmp_path, key, target)
     def craft(hp):
         hp[key] = {"_target_": target, "file": str(tmp_path / "written.npy"), "arr": [1]}
 
-    with pytest.raises(DataError, match=f"refusing {key} '{target}'"):
+    with pytest.raises(DataError, match=f"its {key} is named by import path \\('{target}'\\).*0.1.0"):
         Descriptor.load(_resave(run, tmp_path, craft))
     assert not (tmp_path / "written.npy").exists()
 
 
-def test_a_checkpoint_from_before_the_registry_loads_with_a_warning(run16, tmp_path, scans):
-    def old_style(hp):
-        hp["backbone"] = {"_target_": "zoo.models.backbones.densenet.DenseNet", **{k: v for k, v in hp["backbone"].items()
-                                                                            if k != "name"}}
-        hp["head"] = {"_target_": "zoo.models.heads.metric.MetricHead", "hidden": hp["head"]["hidden"]}
+def test_checkpoints_of_an_older_layout_are_refused_naming_the_version_that_reads_them(run, tmp_path):
+    def no_data(hp):
         del hp["data"]
 
-    with pytest.warns(UserWarning) as caught:
-        old = Descriptor.load(_resave(run16, tmp_path, old_style))
-    messages = " | ".join(str(w.message) for w in caught)
-    assert "written before checkpoints recorded their data; assuming patch {'cube_size': 1.6" in messages
-    assert "trained on patches of extraction version 1, this code cuts version 2" in messages
-    new = Descriptor.load(run16)
-    keys = scans[0].points[::4000]
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")
-        np.testing.assert_array_equal(old.describe(scans[0], keys).descriptors, new.describe(scans[0], keys).descriptors)
+    with pytest.raises(DataError, match=r"edited.ckpt: it records no data description .* load it with "
+                                        r"lidar-descriptor-zoo 0.1.0 or retrain it"):
+        Descriptor.load(_resave(run, tmp_path, no_data))
+
+
+def test_a_hinge_checkpoint_that_keeps_the_unused_last_conv_is_refused(tmp_path):
+    module = DescriptorModule({"name": "resnet8"}, {"name": "hinge"}, data=DATA)
+    state = {**module.state_dict(), "backbone.last.weight": torch.zeros(1)}
+    torch.save({"hyper_parameters": dict(module.hparams), "state_dict": state}, tmp_path / "hinge.ckpt")
+    with pytest.raises(DataError, match="hinge.ckpt: a hinge checkpoint that keeps the unused last conv"):
+        Descriptor.load(tmp_path / "hinge.ckpt")
 
 
 def test_weights_that_do_not_fit_the_model_are_named(run, tmp_path):

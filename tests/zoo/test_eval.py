@@ -118,7 +118,7 @@ def test_missing_or_foreign_checkpoint(tmp_path):
                 "state_dict": {"backbone.trunk.0.weight": torch.zeros(3)}}, bad)
     res = _run("zoo.eval", f"ckpts=[{bad}]", f"hydra.run.dir={tmp_path / 'b'}")
     assert res.returncode == 2 and "Traceback" not in res.stderr
-    assert "weights do not fit" in res.stderr and "other shapes backbone.trunk.0.weight (3,)" in res.stderr
+    assert "its backbone is named by import path" in res.stderr and "lidar-descriptor-zoo 0.1.0" in res.stderr
 
 
 @pytest.mark.slow

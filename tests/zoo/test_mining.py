@@ -2,6 +2,7 @@
 import pytest
 import torch
 
+from datamodules.batches import Pairs, PlacedPairs, PositivePairs
 from datamodules.errors import DataError
 from zoo.models.heads.hinge import HingeHead
 from zoo.models.heads.towers import TowersHead
@@ -148,7 +149,7 @@ def test_bad_values_name_the_key():
 def test_training_batches_without_places_are_refused_while_mining():
     module = DescriptorModule({"name": "resnet8"}, {"name": "hinge"})
     module.log = lambda *args, **kwargs: None  # no trainer attached
-    batch = (torch.rand(2, 2, 2, 64, 64), torch.rand(2, 2, 2, 64, 64), torch.tensor([[1, 0], [1, 0]]))
+    batch = Pairs(torch.rand(2, 2, 2, 64, 64), torch.rand(2, 2, 2, 64, 64), torch.tensor([[1, 0], [1, 0]]))
     with pytest.raises(DataError, match="carry no places"):
         module.training_step(batch, 0)
     module.mining = MiningParams(weight=0.0)
@@ -168,7 +169,7 @@ def test_a_training_step_adds_the_weighted_loss_of_the_hardest_negatives_of_its_
     place_b = [[[0, 0, 0, 0, 50], [0, 2, 100_000, 0, 0]], [[0, 3, 200_000, 0, 50], [0, 5, 300_000, 0, 0]]]
     a, b = (torch.zeros(2, 2, 2, 64, 64) for _ in range(2))
     a[:, :, 0, 0, :2], b[:, :, 0, 0, :2] = torch.tensor(desc_a), torch.tensor(desc_b)
-    batch = (a, b, torch.tensor([[1, 0], [1, 0]]), torch.tensor(place_a), torch.tensor(place_b))
+    batch = PlacedPairs(a, b, torch.tensor([[1, 0], [1, 0]]), torch.tensor(place_a), torch.tensor(place_b))
     mined = module.training_step(batch, 0)
     module.mining = MiningParams(weight=0.0)
     # hardest of another place: item 0's a -> item 1's negative a (0.3 away; its own negative a, 0.05 away,
@@ -185,14 +186,15 @@ def test_a_batch_of_positive_pairs_alone_trains_on_shuffled_negatives_too():
     a[:, 0, 0, 0, :2] = torch.tensor([[0.0, 0.0], [5.0, 0.0]])
     b[:, 0, 0, 0, :2] = torch.tensor([[0.0, 0.3], [0.0, 0.6]])  # item 1's b lies 0.6 from item 0's a
     places = torch.tensor([[[0, 0, 0, 0, 0]], [[0, 1, 50_000, 0, 0]]])
-    batch = (a, b, torch.ones(2, 1, dtype=torch.long), places, places)
+    batch = PositivePairs(a, b, torch.ones(2, 1, dtype=torch.long), places, places)
     # two items: the shift is 1, so the negatives are (a0, b1) and (a1, b0)
     head = module.head
     da, db = a[:, 0, 0, 0, :2], b[:, 0, 0, 0, :2]
     expected = head.loss(torch.cat([da, da]), torch.cat([db, db[[1, 0]]]), torch.tensor([1, 1, 0, 0]))
     torch.testing.assert_close(module.training_step(batch, 0), expected)
-    with pytest.raises(DataError, match="data.negatives=in_batch: these training batches carry no places"):
-        module.training_step(batch[:3], 0)
+    # the same pairs as labelled pairs: no negatives drawn from the batch
+    plain = module.training_step(Pairs(a, b, torch.ones(2, 1, dtype=torch.long)), 0)
+    torch.testing.assert_close(plain, head.loss(da, db, torch.tensor([1, 1])))
 
 
 def test_a_head_per_tower_mines_each_towers_own_hardest_negatives():

@@ -12,8 +12,9 @@ from datamodules.scans.scan import Scan
 from datamodules.scans.synthetic.sequence import SyntheticSequence
 from tests.conftest import REPO
 from zoo import Descriptor
-from zoo.evaluation.alignment import RansacParams
-from zoo.evaluation.registration import RegistrationParams, distant_pairs, register_pair
+from zoo.evaluation.registration import distant_pairs, register_pair
+from zoo.registration.motion import RansacParams
+from zoo.registration.pair import RegistrationParams
 
 
 def test_pairs_take_the_first_frame_far_enough_away():

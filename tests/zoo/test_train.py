@@ -15,6 +15,7 @@ from hydra.utils import instantiate
 from torch._dynamo.exc import BackendCompilerFailed
 from torchmetrics.functional.classification import binary_auroc
 
+from datamodules.batches import PlacedPairs
 from datamodules.errors import DataError
 from tests.conftest import REPO, SHORT, TINY_DATA, compose_train
 from zoo.cli.train import build_module, train
@@ -140,7 +141,9 @@ def test_training_items_carry_places_and_mining_raises_the_loss(cache, tmp_path)
     cfg = compose_train(cache, tmp_path, "mining.weight=0.5", "data.negatives=sampled")
     dm = instantiate(cfg.data)
     dm.setup()
-    a, b, y, place_a, place_b = next(iter(dm.train_dataloader()))
+    batch = next(iter(dm.train_dataloader()))
+    assert type(batch) is PlacedPairs  # data.negatives=sampled: a positive and a negative pair an item
+    place_a, place_b = batch.places_a, batch.places_b
     assert place_a.shape == place_b.shape == (8, 2, 5) and place_a.dtype == torch.int64
     gap = torch.linalg.vector_norm((place_a[..., 2:] - place_b[..., 2:]).double(), dim=-1) / 1000
     same_track, same_sequence = (place_a[..., k] == place_b[..., k] for k in (1, 0))
@@ -148,9 +151,9 @@ def test_training_items_carry_places_and_mining_raises_the_loss(cache, tmp_path)
     assert (~same_track[:, 1] & (~same_sequence[:, 1] | (gap[:, 1] >= 2.0))).all()  # negatives: other places
     module = build_module(cfg, dm.in_channels, list(dm.channels)).eval()  # no dropout: the same network twice
     module.log = lambda *args, **kwargs: None  # no trainer attached
-    mined = module.training_step((a, b, y, place_a, place_b), 0)
+    mined = module.training_step(batch, 0)
     module.mining = MiningParams(weight=0.0)
-    assert mined > module.training_step((a, b, y, place_a, place_b), 0)
+    assert mined > module.training_step(batch, 0)
     with pytest.raises(DataError, match="mining: weight=-1"):
         build_module(compose_train(cache, tmp_path, "mining.weight=-1"), 2, ["depth", "intensity"])
     with pytest.raises(DataError, match=r"^mining\.weight: Value 'abc' of type 'str' could not be converted to Float"):

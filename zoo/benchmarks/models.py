@@ -11,6 +11,7 @@ import warnings
 import torch
 from omegaconf import DictConfig
 
+from datamodules.batches import PositivePairs
 from zoo.benchmarks.inference import embed_all, patches_per_s
 from zoo.descriptors.learned import LearnedDescriptor
 from zoo.models.mining import MiningParams
@@ -30,7 +31,7 @@ def _train_rate(module: DescriptorModule, batch: int, steps: int, bf16: bool) ->
 
     def step():
         with torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
-            loss = module.training_step((a, b, y, places, places), 0)
+            loss = module.training_step(PositivePairs(a, b, y, places, places), 0)
         loss.backward()
         opt.step()
         opt.zero_grad()

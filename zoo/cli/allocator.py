@@ -3,10 +3,9 @@
 PyTorch's CPU tensors come from the C library's `malloc`. glibc serves a block of 32 MiB or more (one of
 DenseNet's 16-channel 64 x 64 feature maps of a 128-patch step) with its own `mmap` and unmaps it when it is
 freed, and trims the freed top of its heap, so every training step maps its activations afresh and the
-kernel zeroes each page again on first touch: ~50 000 page faults a step, a sixth of a step's CPU time
-spent in the kernel on a 2-core CPU. With no `mmap` for large blocks and no trimming of the heap, freed
-blocks are reused from one step to the next. The process then holds what its largest step used (training's
-peak resident size 1.1-1.2x here: 1.4-1.5 -> 1.65-1.8 GB).
+kernel zeroes each page again on first touch: tens of thousands of page faults a step. With no `mmap` for
+large blocks and no trimming of the heap, freed blocks are reused from one step to the next; the process
+then holds what its largest step used (docs/results.md has the measured step times and peak memory).
 """
 from __future__ import annotations
 

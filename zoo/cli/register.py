@@ -22,15 +22,11 @@ from datamodules.errors import DataError
 from datamodules.keypoints import KeypointParams, sample_keypoints
 from datamodules.params import config_params
 from zoo.cli.app import clean_errors, write_outputs
-from zoo.evaluation.alignment import RansacParams
 from zoo.evaluation.data import evaluation_data
 from zoo.evaluation.methods import checkpoint_note, descriptors
-from zoo.evaluation.registration import (
-    PairResult,
-    RegistrationParams,
-    distant_pairs,
-    register_pair,
-)
+from zoo.evaluation.registration import PairResult, distant_pairs, register_pair
+from zoo.registration.motion import RansacParams
+from zoo.registration.pair import RegistrationParams
 
 
 @hydra.main(config_path=str(CONFIG_DIR), config_name="register", version_base="1.3")

@@ -4,9 +4,8 @@ Every member describes the same keypoints (sampled as the first member samples t
 the members' descriptors side by side, and a pair's score is the sum of the members' scores. For metric
 heads that is the sum of their logit differences (their odds multiplied); members should score on
 comparable scales, so mix metric and hinge heads, or learned and handcrafted ones, with care.
-Members that see different context err on different pairs: on the shared real HDL-64E drive, the
-1.6 m model (`'data.patch.scales=[1]'`) and the same recipe with `data.patch.cube_size=2.4` score 1.5 % and
-1.9 % FPR95 alone and 1.1 % together (README, "Cube sizes").
+Members that see different context err on different pairs, so two cube sizes together beat either alone
+(docs/results.md, "Cube sizes").
 """
 from __future__ import annotations
 

@@ -21,7 +21,7 @@ import open3d as o3d
 from datamodules.errors import DataError
 from datamodules.scans.scan import Scan
 from datamodules.tracks import NearestIndex
-from zoo.evaluation.alignment import transform
+from zoo.registration.motion import transform
 
 SOURCES = ("auto", "ids", "clusters")
 

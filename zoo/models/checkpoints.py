@@ -1,5 +1,5 @@
-"""Reading checkpoints safely: `torch.load(weights_only=True)`, models named through the registries,
-checkpoints from before this layout upgraded with a warning that says what was assumed."""
+"""Reading checkpoints safely: `torch.load(weights_only=True)`, models named through the registries (never
+an import path), weights checked against the model their config builds."""
 from __future__ import annotations
 
 import pickle
@@ -18,6 +18,7 @@ from zoo.models.module import DescriptorModule
 from zoo.registry import BACKBONES, HEADS
 
 MODEL_KEYS = ("backbone", "head", "in_channels", "channels", "data")  # what loading builds; never the optimizer
+OLDER_ZOO = "lidar-descriptor-zoo 0.1.0"  # the last version that reads checkpoints of the layouts refused here
 
 
 def best_checkpoints(directory: Path) -> list[Path]:
@@ -56,31 +57,27 @@ def read_checkpoint(path: str | Path) -> dict:
 
 
 def default_data_info(channels: list[str] | None = None) -> dict:
-    """What a checkpoint without a data description is assumed to have been trained on."""
+    """The data description of a model built without one (untrained, as in benchmarks): the default patch
+    definition, keypoint sampling and channels."""
     return {"name": "unknown", "sensor": "unknown", "patch": asdict(PatchParams()),
             "keypoints": asdict(KeypointParams()), "channels": list(channels or CHANNELS), "trained_on": []}
 
 
+def _older(path: str | Path, what: str) -> DataError:
+    return DataError(f"{path}: {what}, as zoo versions up to {OLDER_ZOO} wrote; load it with {OLDER_ZOO} "
+                     "or retrain it")
+
+
 def model_config(hparams: dict, path: str | Path) -> dict:
-    """The model's hyper-parameters (`MODEL_KEYS`), with registry names; older checkpoints that named
-    classes by import path are mapped to registered names (no import happens) or refused."""
+    """The model's hyper-parameters (`MODEL_KEYS`), naming registered entries; a checkpoint that names a class
+    by import path, or records no data description, is refused (nothing is imported)."""
     config = {k: hparams[k] for k in MODEL_KEYS if k in hparams}
-    for key, registry in (("backbone", BACKBONES), ("head", HEADS)):
-        part = dict(config.get(key) or {})
-        if "_target_" in part:
-            target = str(part.pop("_target_"))
-            name = registry.name_of(target)
-            if name is None:
-                raise DataError(f"{path}: refusing {key} {target!r}; checkpoints name a registered {key} "
-                                f"({', '.join(registry.names())})")
-            part["name"] = name
-        config[key] = part
+    for key in ("backbone", "head"):
+        if "_target_" in (config.get(key) or {}):
+            raise _older(path, f"its {key} is named by import path ({config[key]['_target_']!r}), not by a "
+                               "registered name")
     if config.get("data") is None:
-        # such checkpoints predate the extraction version: their patches were version 1 (mirrored)
-        config["data"] = d = {**default_data_info(config.get("channels")), "extraction_version": 1}
-        warnings.warn(f"{path}: written before checkpoints recorded their data; assuming patch {d['patch']}, "
-                      f"keypoints {d['keypoints']}, channels {d['channels']}, extraction version 1, sensor and "
-                      "training frames unknown", stacklevel=2)
+        raise _older(path, "it records no data description (patch definition, keypoint sampling, channels)")
     data = config["data"]
     if not (isinstance(data, dict) and all(isinstance(data.get(k), dict) for k in ("patch", "keypoints"))
             and isinstance(data.get("channels"), list)):
@@ -104,8 +101,7 @@ def load_module(path: str | Path) -> DescriptorModule:
     ckpt = read_checkpoint(path)
     module = DescriptorModule(**model_config(ckpt["hyper_parameters"], path))
     state = ckpt["state_dict"]
-    if not module.head.uses_last_conv:  # older hinge checkpoints kept the unused last conv
-        state = {k: v for k, v in state.items() if not k.startswith("backbone.last.")}
+    check_unused_last_conv(path, module, state)
     check_weights(path, module, state)
     module.load_state_dict(state)
     return module.eval()
@@ -114,6 +110,12 @@ def load_module(path: str | Path) -> DescriptorModule:
 def _listed(keys: set[str] | list[str], at_most: int = 4) -> str:
     keys = sorted(keys)
     return ", ".join(keys[:at_most]) + (f" and {len(keys) - at_most} more" if len(keys) > at_most else "")
+
+
+def check_unused_last_conv(path: str | Path, module: DescriptorModule, state: dict[str, torch.Tensor]) -> None:
+    """A hinge model has no last conv (its head replaces it); older hinge checkpoints kept one, unused."""
+    if not module.head.uses_last_conv and any(k.startswith("backbone.last.") for k in state):
+        raise _older(path, "a hinge checkpoint that keeps the unused last conv of its backbone")
 
 
 def check_weights(path: str | Path, module: DescriptorModule, state: dict[str, torch.Tensor]) -> None:
@@ -128,8 +130,8 @@ def check_weights(path: str | Path, module: DescriptorModule, state: dict[str, t
         [f"other shapes {_listed(shapes)}"] if shapes else [])
     if problems:
         raise DataError(f"{path}: weights do not fit its own model config ({module.name}): {'; '.join(problems)}. "
-                        "Probably its model's code has changed since the checkpoint was written (MatchNet, for one, "
-                        "gained a BatchNorm of its descriptor): retrain it, or load it with the zoo that trained it")
+                        "Probably its model's code has changed since the checkpoint was written: retrain it, or load it "
+                        "with the zoo that trained it")
 
 
 def check_resume(path: str | Path, module: DescriptorModule) -> None:
@@ -139,17 +141,15 @@ def check_resume(path: str | Path, module: DescriptorModule) -> None:
     hparams = ckpt["hyper_parameters"]
     saved = model_config(hparams, path)
     mine = module.hparams
-    if not module.head.uses_last_conv and any(k.startswith("backbone.last.") for k in ckpt["state_dict"]):
-        raise DataError(f"{path}: a hinge checkpoint from before hinge models dropped the unused last conv; it "
-                        "loads for inference (Descriptor.load, zoo.eval) but cannot be resumed: drop ckpt_path")
+    check_unused_last_conv(path, module, ckpt["state_dict"])
     for key in ("backbone", "head", "in_channels"):
         if saved.get(key) != mine.get(key):
             raise DataError(f"{path}: checkpoint of {describe(saved)} with in_channels={saved.get('in_channels')}, "
                             f"but this run builds {describe(mine)} with in_channels={mine.get('in_channels')} "
                             f"({key} differs); pick the matching backbone/head/data.channels/data.patch.scales or "
                             "drop ckpt_path")
-    if hparams.get("mining") is not None:  # those from before mining.candidates mined among every patch
-        saved_mining = config_params(MiningParams, {"candidates": "all", **hparams["mining"]}, f"{path}: mining")
+    if hparams.get("mining") is not None:
+        saved_mining = config_params(MiningParams, hparams["mining"], f"{path}: mining")
         if saved_mining != module.mining:
             warnings.warn(f"{path}: trained with {saved_mining}, resumed with {module.mining}; set mining.* as "
                           "the checkpoint's to go on mining as it did", stacklevel=2)

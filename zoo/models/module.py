@@ -25,6 +25,7 @@ from torch._dynamo.exc import BackendCompilerFailed
 from torchmetrics import MinMetric
 from torchmetrics.classification import BinaryAUROC, BinaryROC
 
+from datamodules.batches import IndexedPatch, Pairs, PlacedPairs, PositivePairs
 from datamodules.datasets import PairPatches
 from datamodules.errors import DataError
 from datamodules.params import config_params
@@ -142,31 +143,32 @@ class DescriptorModule(L.LightningModule):
         return self.head.score(da, db)
 
     @staticmethod
-    def _flatten(batch):
+    def _flatten(batch: Pairs | PlacedPairs) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """(B, k, C, H, W) pair stacks from the DataModule to (B*k, C, H, W), labels to (B*k,)."""
-        a, b, y = batch[:3]
-        return a.flatten(0, 1), b.flatten(0, 1), y.flatten()
+        return batch.a.flatten(0, 1), batch.b.flatten(0, 1), batch.labels.flatten()
 
-    def _descriptors(self, batch, embed: Callable[[torch.Tensor], torch.Tensor] | None = None
+    def _descriptors(self, batch: Pairs | PlacedPairs, embed: Callable[[torch.Tensor], torch.Tensor] | None = None
                      ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """Descriptors of a batch's a and b patches (by `embed`, else `self.embed`) and its labels."""
         a, b, y = self._flatten(batch)
         da, db = (embed or self.embed)(torch.cat([a, b])).chunk(2)
         return da, db, y
 
-    def _step(self, batch) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    def _step(self, batch: Pairs) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         da, db, y = self._descriptors(batch)
         return self.head.loss(da, db, y), self.head.score(da, db).float(), y
 
-    def training_step(self, batch, batch_idx: int) -> torch.Tensor:
+    def training_step(self, batch: Pairs | PlacedPairs, batch_idx: int) -> torch.Tensor:
+        """The pairs' loss, with the negatives of a batch of positive pairs alone (`PositivePairs`) drawn from
+        the batch, plus the weighted loss of the hard negatives mined among the batch's other places."""
         da, db, y = self._descriptors(batch, self._train_embed)
-        in_batch = batch[2].shape[-1] == 1  # items of one positive pair (data.negatives=in_batch): negatives from here
-        if (in_batch or self.mining.weight) and len(batch) < 5:
-            cause = "data.negatives=in_batch" if in_batch else f"mining.weight={self.mining.weight}"
-            raise DataError(f"{cause}: these training batches carry no places (a, b, label, place_a, place_b as "
-                            "datamodules.datasets.TrainPairs gives); set data.negatives=sampled and mining.weight=0")
-        places = [p.flatten(0, 1) for p in batch[3:5]]  # of the a and b patches, where the batch has them
-        if in_batch:
+        placed = isinstance(batch, PlacedPairs)
+        if self.mining.weight and not placed:
+            raise DataError(f"mining.weight={self.mining.weight}: these training batches carry no places "
+                            "(datamodules.batches.PlacedPairs, as datamodules.datasets.TrainPairs gives); set "
+                            "mining.weight=0")
+        places = [p.flatten(0, 1) for p in (batch.places_a, batch.places_b)] if placed else []
+        if isinstance(batch, PositivePairs):
             rows, cols = shuffled_negatives(*places, self.mining.min_distance)
             loss = self.head.loss(torch.cat([da, da[rows]]), torch.cat([db, db[cols]]),
                                   torch.cat([y, y.new_zeros(len(rows))]))
@@ -183,7 +185,7 @@ class DescriptorModule(L.LightningModule):
     def on_validation_epoch_start(self) -> None:
         self._figure_batch = None
 
-    def validation_step(self, batch, batch_idx: int) -> None:
+    def validation_step(self, batch: Pairs, batch_idx: int) -> None:
         loss, scores, y = self._step(batch)
         self.log("val/loss", loss, batch_size=len(y), sync_dist=True)
         self._update((self.val_fpr95, self.val_auc, self.val_roc), scores, y)
@@ -229,14 +231,13 @@ class DescriptorModule(L.LightningModule):
         dataset = self.trainer.test_dataloaders.dataset
         if not isinstance(dataset, PairPatches):
             raise DataError(f"test data {type(dataset).__name__}: the test loop describes each patch once and "
-                            "needs datamodules.datasets.PairPatches (items: patch, index; with .pairs, .labels)")
+                            "needs datamodules.datasets.PairPatches (items: IndexedPatch; with .pairs, .labels)")
         self._test_items, self._test_descriptors = dataset, []
 
-    def test_step(self, batch, batch_idx: int) -> None:
+    def test_step(self, batch: IndexedPatch, batch_idx: int) -> None:
         """Describe a batch of the test pairs' patches (`datamodules.datasets.PairPatches`: each patch once);
         the pairs are scored at the epoch's end."""
-        patches, index = batch
-        self._test_descriptors.append((index, self.embed(patches)))
+        self._test_descriptors.append((batch.index, self.embed(batch.patch)))
 
     def on_test_epoch_end(self) -> None:
         pairs = torch.as_tensor(self._test_items.pairs, device=self.device)

@@ -31,7 +31,7 @@ class PerGroup(nn.Module):
         return per_group(self.parts, x)
 
 
-@BACKBONES.register("towers")
+@BACKBONES.register("towers", receives=("scales",))
 class Towers(Backbone):
     """`scales` towers (the model passes the patch's scale count), `trunk` and `last` each a `PerGroup`."""
 

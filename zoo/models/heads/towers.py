@@ -18,7 +18,7 @@ from zoo.models.heads.base import Head
 from zoo.registry import HEADS
 
 
-@HEADS.register("towers")
+@HEADS.register("towers", receives=("towers",))
 class TowersHead(Head):
     """`towers` copies of the `head` config (a head's config, as in `conf/head/`), tower i's on the i-th
     equal share of the features and of the descriptor (tower-major, as `zoo.models.backbones.towers` lays them)."""

@@ -1,0 +1,121 @@
+"""Two scans registered with a descriptor and nothing else: keypoints described on both, matches (mutual by
+default), Open3D correspondence RANSAC, then point-to-plane ICP on the full scans. `python -m zoo.match`
+runs it on a user's files; `zoo.evaluation.registration` scores it against true motions."""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import open3d as o3d
+
+from datamodules.errors import DataError
+from datamodules.scans.scan import Scan
+from zoo.descriptors.base import Descriptor, Matches
+from zoo.registration.motion import RansacParams, ransac
+
+
+@dataclass(frozen=True)
+class RegistrationParams:
+    """Config key `registration`."""
+
+    min_distance: float = 10.0   # sensor positions of an evaluated pair at least this far apart (m)
+    mutual: bool = True          # keep a match only if each side is among the other's top_k best
+    top_k: int = 1               # matches per source keypoint
+    icp: bool = True             # refine with point-to-plane ICP on the full scans
+    icp_voxel: float = 0.3       # ICP runs on the scans downsampled to this voxel (m)
+    icp_distance: float = 1.0    # ICP correspondence distance (m); also the distance of the fitness
+    max_rte: float = 2.0         # success: translation error below (m) ...
+    max_rre: float = 5.0         # ... and rotation error below (deg)
+
+    def __post_init__(self) -> None:
+        for key in ("min_distance", "icp_voxel", "icp_distance"):
+            if not getattr(self, key) > 0:
+                raise DataError(f"registration.{key}={getattr(self, key)}: must be > 0 (m)")
+        if self.top_k < 1:
+            raise DataError(f"registration.top_k={self.top_k}: must be >= 1")
+
+
+@dataclass(frozen=True)
+class Registration:
+    """Scan b registered onto scan a. `transform` (4, 4) maps b's points into a's frame (NaN where RANSAC
+    found no motion); `ransac_transform` is RANSAC's, before ICP. `matches` pair keypoints of b (`matches.a`
+    into `keypoints_b`) with keypoints of a (`matches.b` into `keypoints_a`); `inliers` marks the matches
+    within the RANSAC threshold after RANSAC's motion. `fitness` and `rmse`: the share of b's downsampled
+    points within `icp_distance` of a's after `transform`, and their RMS distance (NaN without a motion).
+    `timings`: seconds per stage."""
+
+    transform: np.ndarray
+    ransac_transform: np.ndarray
+    keypoints_a: np.ndarray
+    keypoints_b: np.ndarray
+    matches: Matches
+    inliers: np.ndarray
+    fitness: float
+    rmse: float
+    timings: dict[str, float]
+
+    @property
+    def source(self) -> np.ndarray:
+        """(M, 3) matched keypoints of b, in b's frame."""
+        return self.keypoints_b[self.matches.a]
+
+    @property
+    def target(self) -> np.ndarray:
+        """(M, 3) the keypoints of a they were matched to, in a's frame."""
+        return self.keypoints_a[self.matches.b]
+
+    @property
+    def seconds(self) -> float:
+        return float(sum(self.timings.values()))
+
+
+def _clouds(a: Scan, b: Scan, params: RegistrationParams, normals: bool) -> list[o3d.geometry.PointCloud]:
+    """Both scans downsampled to `icp_voxel`, with normals if asked (point-to-plane ICP needs them)."""
+    clouds = []
+    for scan in (a, b):
+        cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(scan.points.astype(np.float64)))
+        cloud = cloud.voxel_down_sample(params.icp_voxel)
+        if normals:
+            cloud.estimate_normals(o3d.geometry.KDTreeSearchParamHybrid(3 * params.icp_voxel, 30))
+        clouds.append(cloud)
+    return clouds
+
+
+def refine(a: Scan, b: Scan, motion: np.ndarray, params: RegistrationParams, icp: bool = True
+           ) -> tuple[np.ndarray, float, float]:
+    """Point-to-plane ICP of scan b onto scan a from `motion` (b's frame -> a's), or with `icp` False the
+    motion as it is: (motion, fitness, rmse) at `params.icp_distance`."""
+    if not np.isfinite(motion).all():
+        return motion, float("nan"), float("nan")
+    target, source = _clouds(a, b, params, normals=icp)
+    reg = o3d.pipelines.registration
+    if icp:
+        fit = reg.registration_icp(source, target, params.icp_distance, motion,
+                                   reg.TransformationEstimationPointToPlane())
+        motion = np.asarray(fit.transformation)
+    else:
+        fit = reg.evaluate_registration(source, target, params.icp_distance, motion)
+    return motion, float(fit.fitness), float(fit.inlier_rmse)
+
+
+def register(d: Descriptor, a: Scan, b: Scan, keys: tuple[np.ndarray, np.ndarray] | None = None,
+             ransac_params: RansacParams | None = None, params: RegistrationParams | None = None) -> Registration:
+    """Register scan b (the source) onto scan a with descriptor `d`, at the keypoints `keys` of a and b
+    (None: sampled as `d` samples them)."""
+    ransac_params, params = ransac_params or RansacParams(), params or RegistrationParams()
+    timings = {}
+    start = time.perf_counter()
+    fa = d.describe(a, None if keys is None else keys[0])
+    fb = d.describe(b, None if keys is None else keys[1])
+    timings["describe"] = time.perf_counter() - start
+    start = time.perf_counter()
+    m = d.match(fb, fa, mutual=params.mutual, top_k=params.top_k)
+    timings["match"] = time.perf_counter() - start
+    start = time.perf_counter()
+    coarse, inliers = ransac(fb.keypoints[m.a], fa.keypoints[m.b], ransac_params)
+    timings["ransac"] = time.perf_counter() - start
+    start = time.perf_counter()
+    motion, fitness, rmse = refine(a, b, coarse, params, icp=params.icp)
+    timings["icp" if params.icp else "fitness"] = time.perf_counter() - start
+    return Registration(motion, coarse, fa.keypoints, fb.keypoints, m, inliers, fitness, rmse, timings)
