@@ -4,16 +4,23 @@ from __future__ import annotations
 import functools
 import json
 import math
+import platform
+import subprocess
 import sys
 from collections.abc import Callable
+from datetime import datetime, timezone
 from pathlib import Path
 
+import torch
+from hydra.core.hydra_config import HydraConfig
 from hydra.errors import InstantiationException
 from omegaconf import OmegaConf
 from omegaconf.errors import MissingMandatoryValue
 
 from datamodules.errors import DataError
 from zoo.models.precision import cpu_precision
+
+REPO = Path(__file__).resolve().parents[2]  # the checkout, where the package runs from one
 
 
 def clean_errors(task: Callable) -> Callable:
@@ -37,14 +44,48 @@ def clean_errors(task: Callable) -> Callable:
 
 
 def write_outputs(run_dir: str | Path, metrics: dict[str, float], report: str) -> None:
-    """The output contract: `metrics.json` (flat name -> number; null where a value could not be computed)
-    and `report.md`; the report is printed."""
+    """The output contract: `metrics.json` (flat name -> number; null where a value could not be computed),
+    `report.md` and `provenance.json` (`provenance()`); the report is printed."""
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     finite = {k: v if not isinstance(v, float) or math.isfinite(v) else None for k, v in metrics.items()}
     (run_dir / "metrics.json").write_text(json.dumps(finite, indent=2, allow_nan=False) + "\n")
     (run_dir / "report.md").write_text(report)
+    (run_dir / "provenance.json").write_text(json.dumps(provenance(), indent=2) + "\n")
     print(report)
+
+
+def cpu_model() -> str:
+    """The CPU's model name (Linux), else the architecture."""
+    cpuinfo = Path("/proc/cpuinfo")
+    if cpuinfo.is_file():
+        for line in cpuinfo.read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    return platform.processor() or platform.machine()
+
+
+def _git(*args: str) -> str | None:
+    try:
+        out = subprocess.run(["git", "-C", str(REPO), *args], capture_output=True, text=True, timeout=10)
+    except (OSError, subprocess.TimeoutExpired):
+        return None
+    return out.stdout.strip() if out.returncode == 0 else None
+
+
+def provenance() -> dict:
+    """Where a run's outputs come from: the command (the entry point and its overrides), the git commit of
+    the code (None outside a checkout) and whether tracked files differed from it, the machine, the date."""
+    if HydraConfig.initialized():
+        job = HydraConfig.get().job.name
+        command = " ".join([f"python -m zoo.{job}", *HydraConfig.get().overrides.task])
+    else:
+        command = " ".join(sys.argv)
+    commit = _git("rev-parse", "HEAD")
+    dirty = bool(_git("status", "--porcelain", "--untracked-files=no")) if commit else None
+    return {"command": command, "commit": commit, "dirty": dirty,
+            "machine": f"{cpu_model()}, {torch.get_num_threads()} threads", "torch": torch.__version__,
+            "date": datetime.now(timezone.utc).isoformat(timespec="seconds")}
 
 
 OmegaConf.register_new_resolver("cpu_precision", cpu_precision, replace=True)

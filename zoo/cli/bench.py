@@ -2,9 +2,6 @@
 project's benchmarks, figures as ratios to a baseline measured in the same run; writes metrics.json and report.md."""
 from __future__ import annotations
 
-import platform
-from pathlib import Path
-
 import hydra
 import torch
 from omegaconf import DictConfig
@@ -23,21 +20,11 @@ from zoo.benchmarks import (
     simulator,
     tables,
 )
-from zoo.cli.app import clean_errors, write_outputs
+from zoo.cli.app import clean_errors, cpu_model, write_outputs
 
 SUITES = {"simulator": simulator.run, "icp": icp.run, "patches": patches.run, "models": models.run,
           "handcrafted": handcrafted.run, "api": api.run, "inference": inference.run,
           "tables": tables.run, "cache": cache.run, "realism": realism.run}
-
-
-def cpu_model() -> str:
-    """The CPU's model name (Linux), else the architecture."""
-    cpuinfo = Path("/proc/cpuinfo")
-    if cpuinfo.is_file():
-        for line in cpuinfo.read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    return platform.processor() or platform.machine()
 
 
 @hydra.main(config_path=str(CONFIG_DIR), config_name="bench", version_base="1.3")
