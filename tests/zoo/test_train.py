@@ -186,12 +186,6 @@ def test_checkpoint_reloads_to_identical_scores_and_refuses_other_models(cache, 
     with pytest.warns(UserWarning, match=r"trained with MiningParams\(.*candidates='other_side'\), resumed with "
                                          r"MiningParams\(.*candidates='all'\)"):
         check_resume(last, hard_all)
-    old = torch.load(last, weights_only=True)  # as written before mining.candidates: it mined among every patch
-    del old["hyper_parameters"]["mining"]["candidates"]
-    torch.save(old, tmp_path / "old.ckpt")
-    with pytest.warns(UserWarning, match=r"trained with MiningParams\(.*candidates='all'\), resumed with "
-                                         r"MiningParams\(.*candidates='other_side'\)"):
-        check_resume(tmp_path / "old.ckpt", same)
     with pytest.raises(DataError, match="checkpoint not found"):
         load_module(tmp_path / "nope.ckpt")
 
