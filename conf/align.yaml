@@ -1,6 +1,3 @@
-# python -m zoo.align ckpts=[PATH,...] handcrafted=[fpfh,shot,3dsc] data=... sensor=...
-# Static objects of scans t and t+gap of the data config's test sequences (a folder: all its frames),
-# aligned from descriptor correspondences: the paper's Tables II and III.
 defaults:
   - _self_
   - sensor: hdl64e
@@ -35,3 +32,9 @@ ransac:
   seed: 0
   edge_length: null   # Open3D's edge-length checker (its default 0.9); null: off
   distance_check: false  # Open3D's distance checker at the threshold
+hydra:
+  help:
+    header: |-
+      python -m zoo.align ckpts=[PATH,...] handcrafted=[fpfh,shot,3dsc] data=... sensor=...
+      Static objects of scans t and t+gap of the data config's test sequences (a folder or bag: all its frames),
+      aligned from descriptor correspondences: the paper's Tables II and III.

@@ -1,4 +1,3 @@
-# python -m zoo.bench suites=[simulator,icp,patches,models,handcrafted,api,inference,tables,cache,realism]
 defaults:
   - _self_
   - sensor: hdl64e
@@ -89,3 +88,7 @@ realism:
   variants:
     default: {}
     raw: {motion_distortion: true, scene: {foliage_scatter: 0.25}}   # raw sweeps, scattering foliage
+hydra:
+  help:
+    header: |-
+      python -m zoo.bench suites=[simulator,icp,patches,models,handcrafted,api,inference,tables,cache,realism]

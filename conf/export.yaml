@@ -1,5 +1,3 @@
-# python -m zoo.export ckpt=RUN format=torchscript|onnx [out=DIR]
-# ckpt: a .ckpt, a run directory or a multirun directory with one run. ONNX needs `pip install '.[export]'`.
 defaults:
   - _self_
   - paths: default
@@ -8,3 +6,8 @@ defaults:
 ckpt: ???
 format: torchscript
 out: null   # where the graphs go; default: the run directory
+hydra:
+  help:
+    header: |-
+      python -m zoo.export ckpt=RUN format=torchscript|onnx [out=DIR]
+      ckpt: a .ckpt, a run directory or a multirun directory with one run. ONNX needs `pip install '.[export]'`.

@@ -1,6 +1,3 @@
-# python -m zoo.register ckpts=[PATH,...] handcrafted=[fpfh] data=... [registration.min_distance=10]
-# Whole-scan registration of test-sequence scan pairs at least min_distance apart, every method on the
-# same pairs and keypoints. Simulated sequences need enough frames: data.source.frames=30.
 defaults:
   - _self_
   - sensor: hdl64e
@@ -29,3 +26,9 @@ ransac:
   seed: 0
   edge_length: 0.9     # Open3D's edge-length checker, as in its global registration; null: off
   distance_check: true # Open3D's distance checker at the threshold
+hydra:
+  help:
+    header: |-
+      python -m zoo.register ckpts=[PATH,...] handcrafted=[fpfh] data=... [registration.min_distance=10]
+      Whole-scan registration of test-sequence scan pairs at least min_distance apart, every method on the
+      same pairs and keypoints. Simulated sequences need enough frames: data.source.frames=30.

@@ -1,5 +1,3 @@
-# python -m zoo.simulate out=DIR sensor=hdl64e frames=N seed=S
-# Writes one simulated sequence in KITTI odometry layout (velodyne/*.bin, calib.txt, poses/XX.txt).
 defaults:
   - _self_
   - sensor: hdl64e
@@ -11,3 +9,8 @@ out: ???
 frames: 20
 seed: 0
 sequence: "00"
+hydra:
+  help:
+    header: |-
+      python -m zoo.simulate out=DIR sensor=hdl64e frames=N seed=S
+      Writes one simulated sequence in KITTI odometry layout (velodyne/*.bin, calib.txt, poses/XX.txt).

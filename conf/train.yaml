@@ -1,10 +1,3 @@
-# python -m zoo.train [backbone=densenet|matchnet|resnet8] [head=metric|hinge] [data=...] [experiment=paper|sampled|long]
-#   (-m experiment=ablation: the ablation's three runs)
-# (backbone=towers, a network per cube, needs two or more scales, as the default's [1, 2.5]; head=towers, a
-# head per tower, needs backbone=towers)
-# The default: one network over the paper's 1.6 m cube and a 4 m cube around each keypoint (data.patch.scales),
-# 1800 steps of 64 positive pairs with in-batch negatives (conf/trainer/cpu.yaml, data.negatives); experiment=paper
-# uses the paper's patch, random pairs and schedule.
 # _self_ first, experiment last: an experiment overrides everything here and in the groups.
 defaults:
   - _self_
@@ -44,3 +37,13 @@ mining:                  # in-batch hard negatives beside the pairs (zoo/models/
   min_distance: 2.0      # other places: another track, and another sequence or this far (m), for the hard and the
                          # in-batch negatives (data.negatives=in_batch); keep in step with data.pairs.negative_min_distance
   candidates: other_side # an a's hard negative among the batch's b, a b's among its a; all: among every patch (4x the pairs scored)
+hydra:
+  help:
+    header: |-
+      python -m zoo.train [backbone=densenet|matchnet|resnet8] [head=metric|hinge] [data=...] [experiment=paper|sampled|long]
+        (-m experiment=ablation: the ablation's three runs)
+      (backbone=towers, a network per cube, needs two or more scales, as the default's [1, 2.5]; head=towers, a
+      head per tower, needs backbone=towers)
+      The default: one network over the paper's 1.6 m cube and a 4 m cube around each keypoint (data.patch.scales),
+      1800 steps of 64 positive pairs with in-batch negatives (conf/trainer/cpu.yaml, data.negatives); experiment=paper
+      uses the paper's patch, random pairs and schedule.

@@ -35,3 +35,5 @@ def test_the_installed_wheel_trains_evaluates_and_describes(tmp_path):
               "d = Descriptor.load('train'); print(d.describe(SyntheticSequence('hdl64e', seed=3, frames=1)[0])"
               ".descriptors.shape[1])")
     assert out.strip() == "256"
+    out = run("-c", "from zoo import Descriptor; d = Descriptor.pretrained(); print(d.identity, d.size)")
+    assert "@pretrained:default:" in out  # the shipped weights travel inside the wheel

@@ -1,5 +1,5 @@
 """Figures people would rather look at than read: patch pairs (both channels), ROC curves, object
-alignments before and after, and computation time."""
+alignments before and after, two scans registered (from above, and their correspondences), computation time."""
 from __future__ import annotations
 
 import matplotlib
@@ -7,6 +7,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.collections import LineCollection  # noqa: E402
 from mpl_toolkits.mplot3d.art3d import Line3DCollection  # noqa: E402
 
 from datamodules.patches import CHANNELS  # noqa: E402
@@ -111,5 +112,56 @@ def timing_figure(per_feature: dict[str, dict[float, float]], per_scan: dict[str
     for ax in (left, right):
         ax.grid(True, which="both", alpha=0.3)
     right.legend(fontsize=7)
+    fig.tight_layout()
+    return fig
+
+
+def _near(points: np.ndarray, reach: float) -> np.ndarray:
+    """The points within `reach` of the sensor horizontally (a street scene reaches far along the road)."""
+    return points[np.abs(points[:, :2]).max(1) <= reach]
+
+
+def _topdown(ax, points: np.ndarray, colour: str, label: str, shown: int = 30000) -> None:
+    pick = np.linspace(0, len(points) - 1, min(len(points), shown)).round().astype(int)
+    ax.scatter(points[pick, 0], points[pick, 1], s=0.3, c=colour, label=label, linewidths=0)
+
+
+def scan_pair_figure(a: np.ndarray, b: np.ndarray, b_in_a: np.ndarray | None, title: str = "",
+                     reach: float = 40.0) -> plt.Figure:
+    """Two scans seen from above, within `reach` (m) of a's sensor: before, each in its own sensor frame;
+    after, b's points `b_in_a` moved into a's frame (None: no motion was found)."""
+    fig, axes = plt.subplots(1, 2, figsize=(13, 6.5), sharex=True, sharey=True)
+    for ax, (points, name) in zip(axes, ((b, "before"), (b_in_a, "after"))):
+        _topdown(ax, _near(a, reach), "tab:blue", "scan a")
+        if points is None:
+            ax.text(0.5, 0.5, "no motion found", transform=ax.transAxes, ha="center")
+        else:
+            _topdown(ax, _near(points, reach), "tab:orange", "scan b")
+        ax.set(title=name, aspect="equal", xlabel="x (m)", xlim=(-reach, reach), ylim=(-reach, reach))
+        ax.legend(fontsize=7, loc="upper left", markerscale=20)
+    axes[0].set_ylabel("y (m)")
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def matches_figure(a: np.ndarray, b: np.ndarray, target: np.ndarray, source: np.ndarray, inliers: np.ndarray,
+                   title: str = "", reach: float = 40.0, max_lines: int = 300) -> plt.Figure:
+    """Correspondences seen from above, within `reach` (m) of each sensor: scan a (left) and scan b (right,
+    shifted beside it), each match joining a keypoint `source` of b to its `target` of a (green: RANSAC
+    inlier, red: outlier; at most `max_lines` of each)."""
+    shift = np.array([2 * reach + 5.0, 0.0, 0.0])
+    fig, ax = plt.subplots(figsize=(14, 6.5))
+    _topdown(ax, _near(a, reach), "0.6", "scan a")
+    _topdown(ax, _near(b, reach) + shift, "0.8", "scan b (shifted)")
+    for mask, colour, name in ((~inliers, (0.85, 0.1, 0.1, 0.35), "outliers"), (inliers, (0.1, 0.65, 0.1, 0.8),
+                                                                               "inliers")):
+        rows = np.flatnonzero(mask)
+        rows = rows[np.linspace(0, len(rows) - 1, min(len(rows), max_lines)).round().astype(int)] if len(rows) else rows
+        segments = np.stack([target[rows, :2], source[rows, :2] + shift[:2]], 1)
+        ax.add_collection(LineCollection(segments, colors=[colour], lw=0.6, label=f"{name} ({mask.sum()})"))
+    ax.set(aspect="equal", xlabel="x (m)", ylabel="y (m)", title=title, xlim=(-reach, 3 * reach + 5.0),
+           ylim=(-reach, reach))
+    ax.legend(fontsize=7, loc="upper left", markerscale=20)
     fig.tight_layout()
     return fig

@@ -1,4 +1,4 @@
-# A folder of .bin / .pcd / .ply frames in name order (one sequence). poses: KITTI 12-number rows in the
+# A folder of .bin / .pcd / .ply / .las / .laz frames in name order (one sequence). poses: KITTI 12-number rows in the
 # sensor frame (pose of each frame in the first one's frame); null estimates them by chained ICP.
 defaults:
   - _base
@@ -23,8 +23,8 @@ source:
     window: 4     # also register frames up to 4 apart and optimise the poses jointly; 1: chained only
     block: 50     # frames per pose graph
 sequence_arg: root
-# One folder, one sequence: frames split by span (fractions). To evaluate on the whole folder, override
-# data.sequences='{train: [], val: [], test: ["${data.root}"]}' (in data=mix: ${data.parts.NAME.root}).
+# One folder, one sequence: frames split by span (fractions) for training; zoo.eval, zoo.align and
+# zoo.register evaluate the whole folder.
 # Interpolations here are relative (`${....root}`: this config's root, four levels up from an entry), so
 # the config also works as a part of data=mix.
 sequences:

@@ -12,10 +12,10 @@ def frame_files(root: Path, key: str = "data.root", suffixes: tuple[str, ...] = 
     root = Path(root)
     if not root.is_dir():
         raise DataError(f"{root}: no such directory ({key}); point {key} at a folder of scans")
-    files = sorted(p for p in root.iterdir() if p.suffix in suffixes and p.is_file())
+    files = sorted(p for p in root.iterdir() if p.suffix.lower() in suffixes and p.is_file())
     if not files:
         raise DataError(f"{root}: no frame files ({', '.join(suffixes)}) in this directory ({key})")
-    suffix_set = {p.suffix for p in files}
+    suffix_set = {p.suffix.lower() for p in files}
     if len(suffix_set) > 1:
         raise DataError(f"{root}: mixed frame types {sorted(suffix_set)}; keep one type per folder")
     return files

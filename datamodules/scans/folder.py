@@ -1,83 +1,34 @@
-"""Folder source: `.bin`, `.pcd` or `.ply` frames in name order, with a poses file or ICP-estimated poses.
-
-The poses file holds KITTI 12-number rows in the sensor frame: the pose of each frame in the first
-one's frame. Without one, poses come from chained scan-to-scan ICP and are saved under `cache_dir`, keyed
-by the frame files and the ICP settings, so they are computed once. With `deskew`, every frame is
-de-skewed with the motion between its pose and the next (`datamodules.scans.sweep`; poses come from the
-raw frames); leave it off for recordings that are de-skewed already.
-"""
+"""Folder source: `.bin`, `.pcd`, `.ply`, `.las` or `.laz` frames in name order, with a poses file or
+ICP-estimated poses (`datamodules.scans.recorded`)."""
 from __future__ import annotations
 
-import hashlib
-import json
-from dataclasses import asdict, replace
 from pathlib import Path
 
 import numpy as np
 
-from datamodules.cache import DEFAULT_CACHE
-from datamodules.params import config_params
 from datamodules.scans.files import frame_files
-from datamodules.scans.icp import IcpParams, chain_poses
+from datamodules.scans.icp import IcpParams
 from datamodules.scans.io import read_frame
-from datamodules.scans.poses import read_poses, relative_to_first, write_poses
-from datamodules.scans.scan import Scan, make_scan
-from datamodules.scans.sequence import ScanSequence
-from datamodules.scans.sweep import deskew
+from datamodules.scans.recorded import RecordedSequence
 
 
-class FolderSequence(ScanSequence):
+class FolderSequence(RecordedSequence):
     """All frames of one directory as one sequence."""
 
     def __init__(self, root: str | Path, poses: str | Path | None = None, sensor: str = "unknown",
                  icp: IcpParams | dict | None = None, cache_dir: str | Path | None = None, deskew: bool = False):
         self.root = Path(root)
         self.files = frame_files(self.root)
-        self.name = self.root.name
-        self.sensor, self.deskew = sensor, deskew
-        self.icp = icp if isinstance(icp, IcpParams) else config_params(IcpParams, icp or {}, "data.source.icp")
-        self.cache_dir = Path(cache_dir) if cache_dir else DEFAULT_CACHE
-        self.poses_file = Path(poses) if poses else None
-        self._poses: np.ndarray | None = None
-
-    @property
-    def poses(self) -> np.ndarray:
-        if self._poses is None:
-            if self.poses_file is not None:
-                self._poses = relative_to_first(read_poses(self.poses_file, expected=len(self.files)))
-            else:
-                self._poses = self._estimated_poses()
-        return self._poses
-
-    @property
-    def estimated_poses_file(self) -> Path:
-        """Where ICP poses of this folder are (or will be) saved."""
-        key = {"files": [(p.name, p.stat().st_size) for p in self.files], "icp": asdict(self.icp)}
-        digest = hashlib.sha1(json.dumps(key, sort_keys=True).encode()).hexdigest()[:16]
-        return self.cache_dir / "poses" / f"{self.name}-{digest}.txt"
-
-    def _estimated_poses(self) -> np.ndarray:
-        path = self.estimated_poses_file
-        if path.is_file():
-            try:
-                return read_poses(path, expected=len(self.files))
-            except ValueError:
-                path.unlink()  # a damaged cache entry is recomputed, never trusted
-        poses = chain_poses(lambda i: self.load(i, np.eye(4)).points, len(self.files), self.icp,
-                            desc=f"ICP poses {self.name}")
-        path.parent.mkdir(parents=True, exist_ok=True)
-        write_poses(path, poses)
-        return poses
+        super().__init__(self.root.name, poses, sensor, icp, cache_dir, deskew)
 
     def __len__(self) -> int:
         return len(self.files)
 
-    def __getitem__(self, index: int) -> Scan:
-        index = self._check_index(index)
-        scan = self.load(index, self.poses[index])
-        return replace(scan, points=deskew(scan.points, self.sweep_motion(index))) if self.deskew else scan
+    def read(self, index: int) -> tuple[np.ndarray, np.ndarray]:
+        return read_frame(self.files[index])
 
-    def load(self, index: int, pose: np.ndarray) -> Scan:
-        """Frame `index` as recorded, with the given pose (used before poses are known)."""
-        points, intensity = read_frame(self.files[index])
-        return make_scan(points, intensity, pose, self.sensor, str(self.files[index]))
+    def frame_name(self, index: int) -> str:
+        return str(self.files[index])
+
+    def recording_key(self) -> dict:
+        return {"files": [(p.name, p.stat().st_size) for p in self.files]}

@@ -40,6 +40,20 @@ def write_poses(path: Path, poses: np.ndarray) -> None:
     tmp.replace(path)
 
 
+def read_matrix(path: Path) -> np.ndarray:
+    """A rigid transform from a text file: a 4x4 matrix or one KITTI row (3x4), row-major."""
+    path = Path(path)
+    try:
+        values = np.loadtxt(path, dtype=np.float64).reshape(-1)
+    except (OSError, ValueError) as err:
+        raise DataError(f"{path}: not a readable matrix file ({err})") from None
+    if values.size not in (12, 16):
+        raise DataError(f"{path}: {values.size} numbers; give a 4x4 matrix (16) or a 3x4 KITTI row (12)")
+    matrix = np.eye(4)
+    matrix[:3] = values[:12].reshape(3, 4)
+    return matrix
+
+
 def relative_to_first(poses: np.ndarray) -> np.ndarray:
     """Express every pose in the frame of the first one."""
     return np.linalg.inv(poses[0]) @ poses

@@ -37,7 +37,8 @@ class Scan:
 
 def make_scan(points: np.ndarray, intensity: np.ndarray, pose: np.ndarray, sensor: str, source: str,
               **extra: np.ndarray) -> Scan:
-    """Build a `Scan`, dropping non-finite points and rescaling 0-255 intensities to [0, 1].
+    """Build a `Scan`, dropping non-finite points and rescaling 0-255 intensities to [0, 1]; intensities
+    outside [0, 255] (16-bit ones, a signed field) are refused, as they would silently read wrong.
 
     `source` names the file or frame in error messages.
     """
@@ -51,7 +52,14 @@ def make_scan(points: np.ndarray, intensity: np.ndarray, pose: np.ndarray, senso
     if not keep.all():
         points, intensity = points[keep], intensity[keep]
         extra = {k: v[keep] for k, v in extra.items()}
-    if intensity.max() > 1.0:
+    low, high = float(intensity.min()), float(intensity.max())
+    if low < 0.0:
+        raise DataError(f"{source}: negative intensities (down to {low:g}); give intensities in [0, 1] or [0, 255]")
+    if high > 255.0:
+        raise DataError(f"{source}: intensities up to {high:g}, above 255 (16-bit? a signal strength?); scale them "
+                        "to [0, 1] or [0, 255] first (e.g. divide by 65535), or read another field (a bag: "
+                        "intensity_field=reflectivity)")
+    if high > 1.0:
         intensity = intensity / 255.0
     return Scan(points=points, intensity=np.clip(intensity, 0.0, 1.0), pose=np.asarray(pose, np.float64),
                 sensor=sensor, **extra)

@@ -1,5 +1,6 @@
 """The public `Descriptor` interface: load, describe, score and match, learned and handcrafted alike."""
 import shutil
+import warnings
 
 import numpy as np
 import open3d as o3d
@@ -240,3 +241,14 @@ def test_a_list_of_checkpoints_loads_an_ensemble(run, scans):
     rows = np.roll(np.arange(len(fa)), 3)
     np.testing.assert_allclose(e.score(fa.descriptors, fa.descriptors[rows]),
                                2 * d.score(fb.descriptors, fb.descriptors[rows]), rtol=1e-5, atol=1e-4)
+
+
+def test_keypoints_far_from_every_scan_point_are_warned_about(scans):
+    d = untrained("resnet8", "hinge")
+    scan = scans[0]
+    keys = np.r_[scan.points[:1], scan.points[:3] + 500.0]  # three in another frame than the scan's
+    with pytest.warns(UserWarning, match=r"describe: 3 of 4 keypoints lie more than 1.6 m outside the scan's extent"):
+        d.describe(scan, keys)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        d.describe(scan, scan.points[:4])

@@ -1,5 +1,7 @@
 """The Hydra configs: defaults-list order, every experiment's values arriving in the composed config, and
 every backbone and head config building its model."""
+import subprocess
+import sys
 from dataclasses import asdict
 
 import pytest
@@ -109,3 +111,13 @@ def test_every_backbone_and_head_config_builds_its_model(backbone, head):
     assert BACKBONES.name_of(type(module.backbone)) == backbone and HEADS.name_of(type(module.head)) == head
     patches = torch.rand(2, dm.in_channels, 64, 64)
     assert module.eval().embed(patches).shape == (2, module.descriptor_size)
+
+
+@pytest.mark.parametrize("entry", ["train", "match"])
+def test_help_is_the_usage_and_the_groups_not_the_whole_config(entry):
+    res = subprocess.run([sys.executable, "-m", f"zoo.{entry}", "--help"], cwd=REPO, capture_output=True, text=True,
+                         timeout=120)
+    assert res.returncode == 0, res.stderr
+    lines = res.stdout.splitlines()
+    assert lines[0].startswith(f"python -m zoo.{entry} ") and len(lines) <= 120
+    assert "backbone: densenet, matchnet, resnet8" in res.stdout and "elevations" not in res.stdout

@@ -8,6 +8,7 @@ import pytest
 from datamodules.scans.folder import FolderSequence
 from datamodules.scans.io import write_bin
 from datamodules.scans.poses import read_poses, relative_to_first, write_poses
+from datamodules.scans.rosbag import write_bag
 from datamodules.scans.synthetic.sequence import SyntheticSequence
 from tests.conftest import REPO
 
@@ -78,3 +79,20 @@ def test_prepare_a_mix_reports_each_part_and_eval_refuses_it(tmp_path):
                              cwd=REPO, capture_output=True, text=True, timeout=300)
         assert res.returncode == 2 and "Traceback" not in res.stderr, (entry, res.stderr)
         assert "data=mix mixes several sources and is for training" in res.stderr.strip().splitlines()[-1]
+
+
+@pytest.mark.slow
+def test_prepare_on_a_bag_writes_the_poses_of_all_its_frames(tmp_path):
+    run = tmp_path / "run"
+    seq = SyntheticSequence("hdl32e", seed=3, frames=20)
+    write_bag(tmp_path / "drive", [(s.points, s.intensity) for s in seq], topic="/points", ros=2)  # MCAP
+    exact = relative_to_first(seq.poses)
+    write_poses(tmp_path / "exact.txt", exact)
+    res = subprocess.run([sys.executable, "-m", "zoo.prepare", "data=rosbag", "sensor=hdl32e",
+                          f"data.path={tmp_path / 'drive'}", f"data.poses={tmp_path / 'exact.txt'}",
+                          "data.keypoints.radius=1.5", "data.pairs.test_pairs=300", "data.pairs.val_pairs=100",
+                          f"paths.cache_dir={tmp_path / 'cache'}", f"hydra.run.dir={run}"],
+                         cwd=REPO, capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stderr
+    np.testing.assert_allclose(read_poses(run / "poses.txt"), exact, atol=1e-6)
+    assert json.loads((run / "metrics.json").read_text())["test_pairs"] == 300

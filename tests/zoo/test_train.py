@@ -186,6 +186,11 @@ def test_checkpoint_reloads_to_identical_scores_and_refuses_other_models(cache, 
     with pytest.warns(UserWarning, match=r"trained with MiningParams\(.*candidates='other_side'\), resumed with "
                                          r"MiningParams\(.*candidates='all'\)"):
         check_resume(last, hard_all)
+    old = torch.load(last, weights_only=True)
+    del old["hyper_parameters"]["mining"]["candidates"]  # as zoo 0.1.0 wrote before mining.candidates
+    torch.save(old, tmp_path / "old.ckpt")
+    with pytest.raises(DataError, match=r"old.ckpt: its mining settings lack mining.candidates, .* 0.1.0"):
+        check_resume(tmp_path / "old.ckpt", same)
     with pytest.raises(DataError, match="checkpoint not found"):
         load_module(tmp_path / "nope.ckpt")
 

@@ -5,6 +5,7 @@ import functools
 import json
 import math
 import platform
+import shlex
 import subprocess
 import sys
 from collections.abc import Callable
@@ -74,15 +75,18 @@ def _git(*args: str) -> str | None:
 
 
 def provenance() -> dict:
-    """Where a run's outputs come from: the command (the entry point and its overrides), the git commit of
-    the code (None outside a checkout) and whether tracked files differed from it, the machine, the date."""
+    """Where a run's outputs come from: the command (the entry point and its overrides, quoted for a shell),
+    the git commit of the code (None outside its checkout) and whether the checkout differed from it
+    (untracked files that git does not ignore count), the machine, the date."""
     if HydraConfig.initialized():
         job = HydraConfig.get().job.name
-        command = " ".join([f"python -m zoo.{job}", *HydraConfig.get().overrides.task])
+        command = shlex.join(["python", "-m", f"zoo.{job}", *HydraConfig.get().overrides.task])
     else:
-        command = " ".join(sys.argv)
-    commit = _git("rev-parse", "HEAD")
-    dirty = bool(_git("status", "--porcelain", "--untracked-files=no")) if commit else None
+        command = shlex.join(sys.argv)
+    inside = _git("rev-parse", "--show-toplevel") == str(REPO)  # the package's own checkout, not one around it
+    commit = _git("rev-parse", "HEAD") if inside else None
+    status = _git("status", "--porcelain") if commit else None
+    dirty = None if status is None else bool(status)
     return {"command": command, "commit": commit, "dirty": dirty,
             "machine": f"{cpu_model()}, {torch.get_num_threads()} threads", "torch": torch.__version__,
             "date": datetime.now(timezone.utc).isoformat(timespec="seconds")}

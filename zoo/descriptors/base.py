@@ -1,7 +1,8 @@
 """The public descriptor interface, shared by learned and handcrafted descriptors:
 
     from zoo import Descriptor
-    d = Descriptor.load("outputs/train/<run>")       # [run, run]: an ensemble; or Descriptor.handcrafted("fpfh")
+    d = Descriptor.pretrained()                      # a shipped model; Descriptor.load("outputs/train/<run>") a trained
+                                                     # one ([run, run]: an ensemble); Descriptor.handcrafted("fpfh")
     fa, fb = d.describe(scan_a), d.describe(scan_b)   # Scan | open3d.t PointCloud | (points, intensity)
     m = d.match(fa, fb)                               # m.a, m.b: indices into fa, fb; m.scores
     d.score(fa.descriptors[m.a], fb.descriptors[m.b])  # scores of aligned rows (= m.scores), higher = more alike
@@ -26,6 +27,7 @@ from datamodules.keypoints import KeypointParams, sample_keypoints
 from datamodules.patches import PatchParams
 from datamodules.scans.scan import Scan, make_scan
 from zoo.descriptors.matching import Pairwise, top_k_matches
+from zoo.descriptors.pretrained import DEFAULT, PREFIX, ModelCard, cards
 
 ScanLike = Scan | o3d.t.geometry.PointCloud | tuple[np.ndarray, np.ndarray]
 
@@ -92,6 +94,17 @@ def check_keypoints(keypoints: np.ndarray) -> np.ndarray:
     return keys
 
 
+def warn_far(points: np.ndarray, keypoints: np.ndarray, margin: float) -> None:
+    """Warn where keypoints lie more than `margin` (the descriptor's support) outside the scan's extent:
+    they describe nothing, as keypoints given in another frame than the scan's do."""
+    outside = np.maximum(points.min(0) - keypoints, keypoints - points.max(0)).max(1)
+    far = outside > margin
+    if far.any():
+        warnings.warn(f"describe: {far.sum()} of {len(keypoints)} keypoints lie more than {margin:g} m outside the "
+                      f"scan's extent (up to {outside.max():.1f} m): they describe empty space; give keypoints in "
+                      "the scan's sensor frame, on its points", stacklevel=3)
+
+
 class Descriptor(ABC):
     """A local descriptor for LiDAR scans: `describe` keypoints, `score` aligned pairs, `match` two sets."""
 
@@ -113,8 +126,8 @@ class Descriptor(ABC):
     @staticmethod
     def load(path: str | Path | Sequence[str | Path], device: str | None = None, keypoints: dict | None = None,
              precision: str | None = None, compile: bool = False) -> Descriptor:
-        """A trained descriptor from a `.ckpt`, a run directory (or its `checkpoints/`) or a multirun
-        directory with one run; a list of them loads an `Ensemble` (`zoo.descriptors.ensemble`: descriptors side by
+        """A trained descriptor from a `.ckpt`, a run directory (or its `checkpoints/`), a multirun
+        directory with one run, or a shipped model (`pretrained:NAME`); a list of them loads an `Ensemble` (`zoo.descriptors.ensemble`: descriptors side by
         side, scores summed; the options below apply to every member, keypoints are sampled as the first
         member samples them); `keypoints` overrides fields of the recorded sampling that `describe(scan)`
         uses ({"radius": 0.5}); `precision` 'bf16' | 'fp32' (default: bf16 where the CPU has bfloat16
@@ -127,6 +140,17 @@ class Descriptor(ABC):
                                                            compile=compile)
 
     @staticmethod
+    def pretrained(name: str | None = None, **options) -> Descriptor:
+        """A model shipped with the package (`Descriptor.list_pretrained()`; None: the default one), with the
+        options of `load`."""
+        return Descriptor.load(f"{PREFIX}{name or DEFAULT}", **options)
+
+    @staticmethod
+    def list_pretrained() -> list[ModelCard]:
+        """The model cards of the shipped models (`python -m zoo.pretrained` prints them)."""
+        return list(cards().values())
+
+    @staticmethod
     def handcrafted(name: str, radius: float = 1.6, keypoints: KeypointParams | dict | None = None) -> Descriptor:
         """FPFH, SHOT or 3DSC (`zoo.registry.HANDCRAFTED`) within `radius`; `keypoints`: the sampling that
         `describe(scan)` uses (default: `KeypointParams()`, the default data config's)."""
@@ -137,6 +161,8 @@ class Descriptor(ABC):
         data does (uniform sampling, `min_points` in the cube)."""
         points, intensity = scan_arrays(scan)
         keys = self.sample(points, intensity) if keypoints is None else check_keypoints(keypoints)
+        if keypoints is not None and len(keys):
+            warn_far(points, keys, max(self.sampling_patch.cubes))
         if keypoints is None and not len(keys):
             kp = self.keypoint_params
             warnings.warn(f"describe: no keypoint of this {len(points)}-point scan has min_points={kp.min_points} "

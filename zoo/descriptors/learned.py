@@ -29,6 +29,7 @@ from zoo.descriptors.inference import (
     inference_graph,
 )
 from zoo.descriptors.matching import Pairwise
+from zoo.descriptors.pretrained import PREFIX, card, is_pretrained, load_pretrained
 from zoo.models.checkpoints import default_data_info, load_module, resolve_checkpoint
 from zoo.models.module import DescriptorModule
 from zoo.models.precision import cpu_precision
@@ -71,6 +72,10 @@ class LearnedDescriptor(Descriptor, kind="learned"):
 
     @classmethod
     def from_checkpoint(cls, path: str | Path, device: str | None = None, **kwargs) -> LearnedDescriptor:
+        """A `.ckpt` as `resolve_checkpoint` finds it, or a shipped model named `pretrained:NAME`."""
+        if is_pretrained(path):
+            module, digest = load_pretrained(str(path))
+            return cls(module, f"{module.name}@{PREFIX}{card(str(path)).name}:{digest}", device, **kwargs)
         path = resolve_checkpoint(path)
         module = load_module(path)
         digest = hashlib.sha1(path.read_bytes()).hexdigest()[:12]

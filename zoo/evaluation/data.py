@@ -13,14 +13,15 @@ from zoo.descriptors.learned import LearnedDescriptor
 
 
 def evaluation_data(cfg: DictConfig) -> PatchPairDataModule:
-    """The DataModule of a data config for evaluation; a folder (one sequence split by spans for training)
-    is evaluated whole."""
+    """The DataModule of a data config for evaluation; a folder or a bag (one sequence split by spans for
+    training) is evaluated whole."""
     if "parts" in cfg:
         raise DataError(f"data={cfg.get('name')} mixes several sources and is for training; evaluate on one: "
-                        "data=synthetic|folder|kitti with its settings")
-    if cfg.get("name") == "folder":
+                        "data=synthetic|folder|rosbag|kitti with its settings")
+    whole = {"folder": "root", "rosbag": "path"}.get(cfg.get("name"))
+    if whole:
         with open_dict(cfg):
-            cfg.sequences = {"train": [], "val": [], "test": [cfg.root]}
+            cfg.sequences = {"train": [], "val": [], "test": [cfg[whole]]}
     return instantiate(cfg)
 
 

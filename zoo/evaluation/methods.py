@@ -13,6 +13,7 @@ from datamodules.patches import CHANNELS, PatchParams
 from zoo.descriptors.base import Descriptor
 from zoo.descriptors.ensemble import Ensemble
 from zoo.descriptors.learned import LearnedDescriptor
+from zoo.descriptors.pretrained import is_pretrained
 from zoo.models.checkpoints import best_checkpoints, resolve_checkpoint
 from zoo.registry import HANDCRAFTED
 
@@ -55,7 +56,7 @@ def _add_learned(out: dict[str, Descriptor], files: dict[str, list[Path]], paths
     d = Ensemble(members) if ensemble else members[0]
     name = method_name(d)
     if name in out:  # the same model type twice: tell the rows apart by run directory
-        name = f"{name} [{', '.join(str(path.parent.parent) for path in paths)}]"
+        name = f"{name} [{', '.join(str(p) if is_pretrained(p) else str(p.parent.parent) for p in paths)}]"
     out[name], files[name] = d, paths
 
 

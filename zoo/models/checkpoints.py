@@ -149,6 +149,8 @@ def check_resume(path: str | Path, module: DescriptorModule) -> None:
                             f"({key} differs); pick the matching backbone/head/data.channels/data.patch.scales or "
                             "drop ckpt_path")
     if hparams.get("mining") is not None:
+        if "candidates" not in hparams["mining"]:
+            raise _older(path, "its mining settings lack mining.candidates")
         saved_mining = config_params(MiningParams, hparams["mining"], f"{path}: mining")
         if saved_mining != module.mining:
             warnings.warn(f"{path}: trained with {saved_mining}, resumed with {module.mining}; set mining.* as "

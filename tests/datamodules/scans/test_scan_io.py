@@ -6,6 +6,7 @@ import pytest
 
 from datamodules.errors import DataError
 from datamodules.scans import io
+from datamodules.scans.files import frame_files
 from datamodules.scans.io import read_bin, read_frame, write_bin
 from datamodules.scans.scan import make_scan
 
@@ -74,3 +75,39 @@ def test_real_pcd_samples(real_data):
     p, i = read_frame(real_data / "hdl32e_pair" / "251370668.pcd")
     scan = make_scan(p, i, np.eye(4), "hdl32e", "pair")
     assert i.max() > 1.0 and scan.intensity.max() <= 1.0
+
+
+@pytest.mark.parametrize("value, message", [(4000.0, r"f\.pcd: intensities up to 4000, above 255 \(16-bit\?"),
+                                            (-0.5, r"f\.pcd: negative intensities \(down to -0\.5\)")])
+def test_intensities_outside_0_255_are_refused(value, message):
+    with pytest.raises(DataError, match=message):
+        make_scan(np.zeros((3, 3)), np.array([0.2, value, 10.0]), np.eye(4), "x", "f.pcd")
+
+
+def test_las_and_laz_read_the_sensor_frame_points_and_16_bit_intensity(tmp_path):
+    laspy = pytest.importorskip("laspy")
+    rng = np.random.default_rng(0)
+    pts = rng.uniform(-50, 50, size=(200, 3))
+    for name, intensity, expected in (("a.las", np.arange(200) * 300, np.arange(200) * 300 / 65535),
+                                      ("b.laz", np.arange(200), np.arange(200) / 255)):
+        las = laspy.LasData(laspy.LasHeader(point_format=3, version="1.2"))
+        las.header.scales, las.header.offsets = [0.001] * 3, [0.0] * 3
+        las.x, las.y, las.z = pts.T
+        las.intensity = intensity.astype(np.uint16)
+        las.write(tmp_path / name)
+        p, i = read_frame(tmp_path / name)
+        np.testing.assert_allclose(p, pts, atol=6e-4)  # the file's millimetre scale
+        np.testing.assert_allclose(make_scan(p, i, np.eye(4), "x", name).intensity, expected, atol=1e-6)
+    las.x = pts[:, 0] + 500_000.0  # UTM eastings: a georeferenced export
+    las.write(tmp_path / "geo.las")
+    with pytest.raises(DataError, match=r"geo\.las: points up to 50\d+ m from the origin \(georeferenced\?\)"):
+        read_frame(tmp_path / "geo.las")
+
+
+def test_suffixes_are_read_in_any_case(tmp_path):
+    pts = np.random.default_rng(1).normal(size=(50, 3)).astype(np.float32)
+    _write_pcd(tmp_path / "a.pcd", pts, np.full(50, 0.5))
+    (tmp_path / "a.pcd").rename(tmp_path / "A.PCD")
+    p, i = read_frame(tmp_path / "A.PCD")
+    np.testing.assert_allclose(p, pts, atol=1e-6)
+    assert frame_files(tmp_path) == [tmp_path / "A.PCD"]

@@ -1,0 +1,45 @@
+defaults:
+  - _self_
+  - paths: default
+  - hydra: default
+
+a: ???
+b: ???
+a_index: 0
+b_index: 0
+topic: null             # a bag's PointCloud2 topic; null: its only one
+intensity_field: null   # a bag's field read as intensity; null: intensity, else reflectivity (Ouster: reflectivity)
+model: null             # a shipped model by name (python -m zoo.pretrained); null: the default one
+ckpt: null              # or a trained run directory / .ckpt (zoo.train)
+handcrafted: null       # or a handcrafted baseline: fpfh | shot | 3dsc
+radius: 1.6             # the handcrafted neighbourhood radius (m)
+keypoints:              # the descriptor's keypoint sampling where set (null: as it was trained)
+  radius: null          # uniform-sampling leaf (m), e.g. 1.5 for fewer keypoints and faster matching
+  min_points: null      # fewest scan points in a keypoint's cube
+truth: null             # a 4x4 file (b's frame -> a's) to report the errors against
+out: ${paths.output_dir}
+min_inliers: 12         # fewer RANSAC inliers: not trusted
+min_fitness: 0.3        # a lower ICP fitness (share of b's points within icp_distance of a's): not trusted
+registration:
+  mutual: true          # keep a match only if each side is among the other's top_k best
+  top_k: 1
+  icp: true             # refine RANSAC's motion with point-to-plane ICP on the full scans
+  icp_voxel: 0.3
+  icp_distance: 1.0
+ransac:
+  threshold: 0.6        # inlier distance (m): about the keypoint sampling leaf
+  iterations: 100000
+  confidence: 0.999
+  seed: 0
+  edge_length: 0.9      # Open3D's edge-length checker; null: off
+  distance_check: true
+hydra:
+  help:
+    header: |-
+      python -m zoo.match a=FILE b=FILE [model=NAME | ckpt=RUN | handcrafted=fpfh] [out=DIR] [truth=FILE]
+      Registers scan b onto scan a: describe both, match, correspondence RANSAC, point-to-plane ICP on the full
+      scans. A and b: frame files (.bin .pcd .ply .las .laz), folders of them or ROS bags (a .bag file, a ROS 2
+      bag directory); a_index / b_index pick a folder's or bag's frame, topic a bag's PointCloud2 topic.
+      Writes transform.txt (4x4, maps b's points into a's frame), matches.csv, report.md, metrics.json and
+      alignment.png / matches.png; exits 1 with one line, the report still written, when the result is not
+      to be trusted (too few inliers or a low ICP fitness).

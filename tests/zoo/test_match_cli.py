@@ -1,0 +1,76 @@
+"""`python -m zoo.match` on two of a user's files: the transform, matches, report and figures, and one line
+when the result cannot be trusted."""
+import csv
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from datamodules.scans.io import write_bin
+from datamodules.scans.rosbag import write_bag
+from datamodules.scans.synthetic.sequence import SyntheticSequence
+from tests.conftest import REPO
+
+
+def _match(tmp_path, *args):
+    return subprocess.run([sys.executable, "-m", "zoo.match", *args, f"hydra.run.dir={tmp_path / 'run'}"],
+                          cwd=REPO, capture_output=True, text=True, timeout=600)
+
+
+@pytest.fixture(scope="module")
+def drive(tmp_path_factory):
+    """Frames 0 and 4 of a simulated drive (~3 m apart) as .bin files and in a bag, and b's true motion."""
+    root = tmp_path_factory.mktemp("drive")
+    seq = SyntheticSequence("hdl64e", seed=11, frames=5)
+    a, b = seq[0], seq[4]
+    write_bin(root / "a.bin", a.points, a.intensity)
+    write_bin(root / "b.bin", b.points, b.intensity)
+    write_bag(root / "drive.bag", [(s.points, s.intensity) for s in seq], ros=1)
+    truth = np.linalg.inv(a.pose) @ b.pose
+    np.savetxt(root / "truth.txt", truth)
+    return root, truth
+
+
+def test_two_files_registered_with_fpfh_give_the_true_motion_and_every_output(drive, tmp_path):
+    root, truth = drive
+    res = _match(tmp_path, f"a={root / 'a.bin'}", f"b={root / 'b.bin'}", "handcrafted=fpfh",
+                 f"truth={root / 'truth.txt'}", "keypoints.radius=1.0")
+    assert res.returncode == 0, res.stderr[-2000:]
+    run = tmp_path / "run"
+    np.testing.assert_allclose(np.loadtxt(run / "transform.txt"), truth, atol=0.05)
+    metrics = json.loads((run / "metrics.json").read_text())
+    assert metrics["rte_m"] < 0.1 and metrics["inliers"] >= 12 and metrics["fitness"] > 0.5 and metrics["trusted"] == 1
+    rows = list(csv.DictReader(open(run / "matches.csv")))
+    assert len(rows) == metrics["matches"] and sum(int(r["inlier"]) for r in rows) == metrics["inliers"]
+    assert "registered" in (run / "report.md").read_text() and "translation error" in (run / "report.md").read_text()
+    assert (run / "alignment.png").stat().st_size > 20_000 and (run / "matches.png").stat().st_size > 20_000
+
+
+def test_frames_of_a_bag_are_picked_by_index(drive, tmp_path):
+    root, truth = drive
+    res = _match(tmp_path, f"a={root / 'drive.bag'}", f"b={root / 'drive.bag'}", "a_index=0", "b_index=4",
+                 "handcrafted=fpfh", f"truth={root / 'truth.txt'}", "keypoints.radius=1.0")
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert json.loads((tmp_path / "run" / "metrics.json").read_text())["rte_m"] < 0.1
+    res = _match(tmp_path, f"a={root / 'drive.bag'}", f"b={root / 'drive.bag'}", "b_index=9", "handcrafted=fpfh")
+    assert res.returncode == 2 and "b_index=9:" in res.stderr and "holds 5 frames" in res.stderr
+
+
+def test_an_untrustworthy_registration_exits_1_with_one_line_and_still_reports(drive, tmp_path):
+    root, _ = drive
+    other = SyntheticSequence("hdl64e", seed=99, frames=1)[0]  # another street: nothing to match
+    write_bin(tmp_path / "other.bin", other.points, other.intensity)
+    res = _match(tmp_path, f"a={root / 'a.bin'}", f"b={tmp_path / 'other.bin'}", "handcrafted=fpfh",
+                 "keypoints.radius=2.0", "min_inliers=1000")
+    assert res.returncode == 1 and "Traceback" not in res.stderr
+    assert res.stderr.strip().splitlines()[-1].startswith("error: registration not trusted: ")
+    assert "not trusted" in (tmp_path / "run" / "report.md").read_text()
+
+
+def test_two_descriptors_at_once_and_a_missing_file_are_one_line_each(drive, tmp_path):
+    res = _match(tmp_path, "a=x.bin", "b=y.bin", "handcrafted=fpfh", "ckpt=run")
+    assert res.returncode == 2 and "ckpt and handcrafted: give one of" in res.stderr
+    res = _match(tmp_path, "a=x.bin", f"b={drive[0] / 'b.bin'}", "handcrafted=fpfh")
+    assert res.returncode == 2 and "x.bin: no such file (a)" in res.stderr and "Traceback" not in res.stderr
