@@ -7,11 +7,15 @@ import sys
 
 import numpy as np
 import pytest
+from omegaconf import OmegaConf
 
+from datamodules.errors import DataError
+from datamodules.scans.inputs import read_scan
 from datamodules.scans.io import write_bin
 from datamodules.scans.rosbag import write_bag
 from datamodules.scans.synthetic.sequence import SyntheticSequence
 from tests.conftest import REPO
+from zoo.cli.match import descriptor
 
 
 def _match(tmp_path, *args):
@@ -48,14 +52,22 @@ def test_two_files_registered_with_fpfh_give_the_true_motion_and_every_output(dr
     assert (run / "alignment.png").stat().st_size > 20_000 and (run / "matches.png").stat().st_size > 20_000
 
 
-def test_frames_of_a_bag_are_picked_by_index(drive, tmp_path):
+def test_frames_of_a_bag_or_a_folder_are_picked_by_index(drive):
+    root, _ = drive
+    seq = SyntheticSequence("hdl64e", seed=11, frames=5)
+    np.testing.assert_array_equal(read_scan(root / "drive.bag", 4, key="b").points, seq[4].points)
+    np.testing.assert_array_equal(read_scan(root, 1, key="a").points, read_scan(root / "b.bin").points)  # a.bin, b.bin
+    with pytest.raises(DataError, match=r"b_index=9: .*drive\.bag holds 5 frames \(0 to 4\)"):
+        read_scan(root / "drive.bag", 9, key="b")
+
+
+@pytest.mark.slow
+def test_the_cli_registers_two_frames_of_a_bag(drive, tmp_path):
     root, truth = drive
     res = _match(tmp_path, f"a={root / 'drive.bag'}", f"b={root / 'drive.bag'}", "a_index=0", "b_index=4",
                  "handcrafted=fpfh", f"truth={root / 'truth.txt'}", "keypoints.radius=1.0")
     assert res.returncode == 0, res.stderr[-2000:]
     assert json.loads((tmp_path / "run" / "metrics.json").read_text())["rte_m"] < 0.1
-    res = _match(tmp_path, f"a={root / 'drive.bag'}", f"b={root / 'drive.bag'}", "b_index=9", "handcrafted=fpfh")
-    assert res.returncode == 2 and "b_index=9:" in res.stderr and "holds 5 frames" in res.stderr
 
 
 def test_an_untrustworthy_registration_exits_1_with_one_line_and_still_reports(drive, tmp_path):
@@ -69,8 +81,9 @@ def test_an_untrustworthy_registration_exits_1_with_one_line_and_still_reports(d
     assert "not trusted" in (tmp_path / "run" / "report.md").read_text()
 
 
-def test_two_descriptors_at_once_and_a_missing_file_are_one_line_each(drive, tmp_path):
-    res = _match(tmp_path, "a=x.bin", "b=y.bin", "handcrafted=fpfh", "ckpt=run")
-    assert res.returncode == 2 and "ckpt and handcrafted: give one of" in res.stderr
-    res = _match(tmp_path, "a=x.bin", f"b={drive[0] / 'b.bin'}", "handcrafted=fpfh")
-    assert res.returncode == 2 and "x.bin: no such file (a)" in res.stderr and "Traceback" not in res.stderr
+def test_two_descriptors_at_once_and_a_missing_file_are_one_line_each():
+    cfg = OmegaConf.create({"model": None, "ckpt": "run", "handcrafted": "fpfh", "keypoints": {"radius": None}})
+    with pytest.raises(DataError, match="ckpt and handcrafted: give one of model=NAME, ckpt=RUN and handcrafted=NAME"):
+        descriptor(cfg)
+    with pytest.raises(DataError, match=r"x\.bin: no such file \(a\)"):
+        read_scan("x.bin", key="a")

@@ -17,6 +17,7 @@ from tests.conftest import DATA, REPO, TINY_DATA
 from zoo import Descriptor
 from zoo.descriptors import pretrained
 from zoo.descriptors.learned import LearnedDescriptor
+from zoo.evaluation.methods import descriptors
 from zoo.models.module import DescriptorModule
 
 SHIPPED = sorted(pretrained.cards())
@@ -80,6 +81,14 @@ def test_the_cli_prints_every_card(tmp_path):
     assert json.loads((tmp_path / "metrics.json").read_text())["models"] == len(SHIPPED)
 
 
+def test_a_shipped_model_is_a_method_by_its_name():
+    compared, files = descriptors(["pretrained:default"], [], 1.6)
+    (name, d), = compared.items()
+    assert name == "DenseNet+MetricHead (1.6+4 m cubes)" and "pretrained:default" in d.identity
+    assert [str(p) for p in files[name]] == ["pretrained:default"]
+
+
+@pytest.mark.slow
 def test_eval_scores_a_shipped_model_by_name(tmp_path):
     res = subprocess.run([sys.executable, "-m", "zoo.eval", *TINY_DATA, f"paths.cache_dir={tmp_path / 'cache'}",
                           "ckpts=[pretrained:default]", "handcrafted=[]", "max_pairs=100",

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from datamodules.errors import DataError
-from datamodules.scans import folder as folder_module
+from datamodules.scans import recorded
 from datamodules.scans.folder import FolderSequence
 from datamodules.scans.icp import IcpParams, motion_errors, refine_poses
 from datamodules.scans.io import write_bin
@@ -53,7 +53,7 @@ def test_icp_poses_match_exact_and_are_cached(drive, tmp_path, monkeypatch):
     def fail(*args, **kwargs):
         raise AssertionError("ICP ran again although its poses were cached")
 
-    monkeypatch.setattr(folder_module, "chain_poses", fail)
+    monkeypatch.setattr(recorded, "chain_poses", fail)
     np.testing.assert_allclose(FolderSequence(root, cache_dir=tmp_path).poses, seq.poses)
 
 
