@@ -37,7 +37,8 @@ class Scan:
 
 def make_scan(points: np.ndarray, intensity: np.ndarray, pose: np.ndarray, sensor: str, source: str,
               **extra: np.ndarray) -> Scan:
-    """Build a `Scan`, dropping non-finite points and rescaling 0-255 intensities to [0, 1]; intensities
+    """Build a `Scan`, dropping non-finite points and those at the origin (drivers write no-returns as
+    zeros), and rescaling 0-255 intensities to [0, 1] (a scan whose largest intensity exceeds 1); intensities
     outside [0, 255] (16-bit ones, a signed field) are refused, as they would silently read wrong.
 
     `source` names the file or frame in error messages.
@@ -46,9 +47,10 @@ def make_scan(points: np.ndarray, intensity: np.ndarray, pose: np.ndarray, senso
     intensity = np.asarray(intensity, dtype=np.float32).reshape(-1)
     if len(intensity) != len(points):
         raise DataError(f"{source}: {len(points)} points but {len(intensity)} intensities")
-    keep = np.isfinite(points).all(axis=1) & np.isfinite(intensity)
+    keep = np.isfinite(points).all(axis=1) & np.isfinite(intensity) & points.any(axis=1)  # (0, 0, 0): no return
     if not keep.any():
-        raise DataError(f"{source}: no finite point in this frame; remove the file or fix its export")
+        raise DataError(f"{source}: no finite point in this frame (besides no-returns at the origin); remove the "
+                        "file or fix its export")
     if not keep.all():
         points, intensity = points[keep], intensity[keep]
         extra = {k: v[keep] for k, v in extra.items()}

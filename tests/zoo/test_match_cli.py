@@ -10,12 +10,15 @@ import pytest
 from omegaconf import OmegaConf
 
 from datamodules.errors import DataError
+from datamodules.params import config_params
 from datamodules.scans.inputs import read_scan
 from datamodules.scans.io import write_bin
 from datamodules.scans.rosbag import write_bag
 from datamodules.scans.synthetic.sequence import SyntheticSequence
 from tests.conftest import REPO
 from zoo.cli.match import descriptor
+from zoo.registration.motion import RansacParams
+from zoo.registration.pair import SCAN_RANSAC
 
 
 def _match(tmp_path, *args):
@@ -87,3 +90,8 @@ def test_two_descriptors_at_once_and_a_missing_file_are_one_line_each():
         descriptor(cfg)
     with pytest.raises(DataError, match=r"x\.bin: no such file \(a\)"):
         read_scan("x.bin", key="a")
+
+
+def test_the_api_registers_as_the_cli_is_configured():
+    cfg = OmegaConf.load(REPO / "conf" / "match.yaml")
+    assert config_params(RansacParams, cfg.ransac, "ransac") == SCAN_RANSAC

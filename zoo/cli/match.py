@@ -106,6 +106,7 @@ def main(cfg: DictConfig) -> None:
                    f"{len(r.matches)} matches, {r.inliers.sum()} RANSAC inliers").savefig(out / "matches.png", dpi=90)
     problem = distrust(r, cfg)
     write_outputs(out, *report(cfg, name, r, errors, problem))
+    print(f"outputs written to {out}")
     if problem:
         print(f"error: registration not trusted: {problem} (see {out / 'report.md'})", file=sys.stderr)
         sys.exit(1)

@@ -99,11 +99,15 @@ def refine(a: Scan, b: Scan, motion: np.ndarray, params: RegistrationParams, icp
     return motion, float(fit.fitness), float(fit.inlier_rmse)
 
 
+# zoo.match's RANSAC (conf/match.yaml): keypoints of two scans metres apart lie up to a sampling leaf apart
+SCAN_RANSAC = RansacParams(threshold=0.6, edge_length=0.9, distance_check=True)
+
+
 def register(d: Descriptor, a: Scan, b: Scan, keys: tuple[np.ndarray, np.ndarray] | None = None,
              ransac_params: RansacParams | None = None, params: RegistrationParams | None = None) -> Registration:
     """Register scan b (the source) onto scan a with descriptor `d`, at the keypoints `keys` of a and b
-    (None: sampled as `d` samples them)."""
-    ransac_params, params = ransac_params or RansacParams(), params or RegistrationParams()
+    (None: sampled as `d` samples them); `ransac_params` None: `SCAN_RANSAC`, as `zoo.match` uses."""
+    ransac_params, params = ransac_params or SCAN_RANSAC, params or RegistrationParams()
     timings = {}
     start = time.perf_counter()
     fa = d.describe(a, None if keys is None else keys[0])

@@ -11,9 +11,9 @@ from datamodules.scans.io import read_bin, read_frame, write_bin
 from datamodules.scans.scan import make_scan
 
 
-def test_make_scan_drops_non_finite_and_rescales_255():
-    pts = np.array([[1, 2, 3], [np.nan, 0, 0], [4, 5, 6]], np.float32)
-    scan = make_scan(pts, np.array([255.0, 10.0, 51.0]), np.eye(4), "x", "f")
+def test_make_scan_drops_non_finite_and_no_returns_and_rescales_255():
+    pts = np.array([[1, 2, 3], [np.nan, 0, 0], [0, 0, 0], [4, 5, 6]], np.float32)  # (0, 0, 0): a driver's no-return
+    scan = make_scan(pts, np.array([255.0, 10.0, 7.0, 51.0]), np.eye(4), "x", "f")
     assert len(scan) == 2
     np.testing.assert_allclose(scan.intensity, [1.0, 0.2])
 
@@ -81,7 +81,7 @@ def test_real_pcd_samples(real_data):
                                             (-0.5, r"f\.pcd: negative intensities \(down to -0\.5\)")])
 def test_intensities_outside_0_255_are_refused(value, message):
     with pytest.raises(DataError, match=message):
-        make_scan(np.zeros((3, 3)), np.array([0.2, value, 10.0]), np.eye(4), "x", "f.pcd")
+        make_scan(np.ones((3, 3)), np.array([0.2, value, 10.0]), np.eye(4), "x", "f.pcd")
 
 
 def test_las_and_laz_read_the_sensor_frame_points_and_16_bit_intensity(tmp_path):
