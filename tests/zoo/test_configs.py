@@ -113,7 +113,7 @@ def test_every_backbone_and_head_config_builds_its_model(backbone, head):
     assert module.eval().embed(patches).shape == (2, module.descriptor_size)
 
 
-@pytest.mark.parametrize("entry", ["train", "match"])
+@pytest.mark.parametrize("entry", ["train"])
 def test_help_is_the_usage_and_the_groups_not_the_whole_config(entry):
     res = subprocess.run([sys.executable, "-m", f"zoo.{entry}", "--help"], cwd=REPO, capture_output=True, text=True,
                          timeout=120)

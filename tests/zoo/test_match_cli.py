@@ -16,9 +16,10 @@ from datamodules.scans.io import write_bin
 from datamodules.scans.rosbag import write_bag
 from datamodules.scans.synthetic.sequence import SyntheticSequence
 from tests.conftest import REPO
-from zoo.cli.match import descriptor
+from zoo.cli.match import descriptor, distrust
+from zoo.descriptors.base import Matches
 from zoo.registration.motion import RansacParams
-from zoo.registration.pair import SCAN_RANSAC
+from zoo.registration.pair import SCAN_RANSAC, Registration
 
 
 def _match(tmp_path, *args):
@@ -73,6 +74,21 @@ def test_the_cli_registers_two_frames_of_a_bag(drive, tmp_path):
     assert json.loads((tmp_path / "run" / "metrics.json").read_text())["rte_m"] < 0.1
 
 
+def test_too_few_inliers_or_a_low_fitness_is_not_trusted():
+    cfg = OmegaConf.create({"min_inliers": 12, "min_fitness": 0.3, "registration": {"icp_distance": 1.0}})
+    keys = np.zeros((20, 3))
+    matches = Matches(np.arange(20), np.arange(20), np.ones(20))
+
+    def result(inliers: int, fitness: float, transform=np.eye(4)) -> Registration:
+        return Registration(transform, transform, keys, keys, matches, np.arange(20) < inliers, fitness, 0.1, {})
+
+    assert distrust(result(12, 0.3), cfg) is None
+    assert distrust(result(11, 0.9), cfg) == "11 RANSAC inliers of 20 matches, fewer than min_inliers=12"
+    assert distrust(result(20, 0.2), cfg).startswith("fitness 0.200 (share of b's points within 1.0 m of a's)")
+    assert distrust(result(0, float("nan"), np.full((4, 4), np.nan)), cfg) == "RANSAC found no motion among 20 matches"
+
+
+@pytest.mark.slow
 def test_an_untrustworthy_registration_exits_1_with_one_line_and_still_reports(drive, tmp_path):
     root, _ = drive
     other = SyntheticSequence("hdl64e", seed=99, frames=1)[0]  # another street: nothing to match

@@ -73,6 +73,12 @@ def test_an_unknown_name_lists_the_shipped_ones():
         Descriptor.pretrained("nope")
 
 
+def test_the_table_lists_every_card():
+    text = pretrained.table()
+    assert all(f"| `{name}` |" in text for name in SHIPPED) and "simulated by this project (MIT)" in text
+
+
+@pytest.mark.slow
 def test_the_cli_prints_every_card(tmp_path):
     res = subprocess.run([sys.executable, "-m", "zoo.pretrained", f"hydra.run.dir={tmp_path}"], cwd=REPO,
                          capture_output=True, text=True, timeout=300)

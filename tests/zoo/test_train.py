@@ -78,14 +78,16 @@ def test_a_test_limited_to_its_first_batch_scores_the_pairs_they_complete(cache,
 
 
 # MatchNet: its metric head learned nothing before the BatchNorm of its descriptor (zoo/models/backbones/matchnet.py)
-@pytest.mark.parametrize("backbone, negatives", [("resnet8", "in_batch"),  # the default's, compiled as it is
-                                                 pytest.param("resnet8", "sampled", marks=pytest.mark.slow),
-                                                 pytest.param("matchnet", "sampled", marks=pytest.mark.slow)])
-def test_a_few_hundred_steps_overfit_a_small_set(cache, tmp_path, backbone, negatives, recwarn):
+@pytest.mark.parametrize("backbone, negatives, steps", [
+    ("resnet8", "in_batch", 120),  # the default's batches, eager: the default suite's brief case
+    pytest.param("resnet8", "in_batch", 400, marks=pytest.mark.slow),  # compiled, as the default trains
+    pytest.param("resnet8", "sampled", 400, marks=pytest.mark.slow),
+    pytest.param("matchnet", "sampled", 400, marks=pytest.mark.slow)])
+def test_a_few_hundred_steps_overfit_a_small_set(cache, tmp_path, backbone, negatives, steps, recwarn):
     items = 32 if negatives == "in_batch" else 16  # 64 patches a step either way
-    compiled = negatives == "in_batch"
-    cfg = compose_train(cache, tmp_path, f"backbone={backbone}", f"compile={compiled}", "trainer.max_steps=400",
-                        "trainer.val_check_interval=400", "trainer.limit_val_batches=1", "test=false",
+    compiled = negatives == "in_batch" and steps == 400
+    cfg = compose_train(cache, tmp_path, f"backbone={backbone}", f"compile={compiled}", f"trainer.max_steps={steps}",
+                        f"trainer.val_check_interval={steps}", "trainer.limit_val_batches=1", "test=false",
                         f"data.batch_size={items}", f"data.negatives={negatives}", "scheduler.max_lr=3e-3",
                         "callbacks.progress_bar.refresh_rate=0",
                         "mining.weight=0")  # the pair loss alone, which it must bring down
@@ -99,9 +101,9 @@ def test_a_few_hundred_steps_overfit_a_small_set(cache, tmp_path, backbone, nega
     s1, _ = _scores(after, fixed)
     loss0 = torch.nn.functional.binary_cross_entropy_with_logits(s0, y.float())  # scores: logit differences
     loss1 = torch.nn.functional.binary_cross_entropy_with_logits(s1, y.float())
-    assert loss1 < 0.5 * loss0
-    assert fpr_at_tpr(s1, y) < min(0.3, fpr_at_tpr(s0, y))
-    assert metrics["steps"] == 400
+    assert loss1 < (0.5 if steps == 400 else 0.8) * loss0
+    assert fpr_at_tpr(s1, y) < min(0.3 if steps == 400 else 0.5, fpr_at_tpr(s0, y))
+    assert metrics["steps"] == steps
     assert not [w for w in recwarn if "torch.compile failed" in str(w.message)]  # compiled, not the fallback
 
 

@@ -24,7 +24,7 @@ from datamodules.scans.inputs import read_scan
 from datamodules.scans.poses import read_matrix
 from zoo.cli.app import clean_errors, write_outputs
 from zoo.descriptors.base import Descriptor
-from zoo.descriptors.pretrained import PREFIX
+from zoo.descriptors.pretrained import DEFAULT, PREFIX
 from zoo.plots import matches_figure, scan_pair_figure
 from zoo.registration.motion import RansacParams, motion_errors, transform
 from zoo.registration.pair import Registration, RegistrationParams, register
@@ -39,7 +39,7 @@ def descriptor(cfg: DictConfig) -> tuple[Descriptor, str]:
     keypoints = {k: v for k, v in cfg.keypoints.items() if v is not None} or None
     if cfg.handcrafted:
         return Descriptor.handcrafted(cfg.handcrafted, cfg.radius, keypoints), f"{cfg.handcrafted} (radius {cfg.radius} m)"
-    source = cfg.ckpt or f"{PREFIX}{cfg.model or 'default'}"
+    source = cfg.ckpt or f"{PREFIX}{cfg.model or DEFAULT}"
     return Descriptor.load(source, keypoints=keypoints), str(source)
 
 
