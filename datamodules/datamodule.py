@@ -23,22 +23,12 @@ import numpy as np
 from torch.utils.data import DataLoader, Dataset
 
 from datamodules.augment import AugmentParams
-from datamodules.cache import (
-    DEFAULT_CACHE,
-)
-from datamodules.datasets import (
-    NEGATIVES,
-    FixedPairs,
-    PairPatches,
-    PatchStore,
-    TrainPairs,
-)
+from datamodules.cache import DEFAULT_CACHE
+from datamodules.datasets import NEGATIVES, FixedPairs, PairPatches, PatchStore, TrainPairs
 from datamodules.errors import DataError
 from datamodules.extraction import EXTRACTION_VERSION
 from datamodules.keypoints import KeypointParams
-from datamodules.pairs import (
-    PairParams,
-)
+from datamodules.pairs import PairParams
 from datamodules.parallel import build_sequence
 from datamodules.params import config_params
 from datamodules.patch_cache import SPLITS, PatchCache

@@ -15,22 +15,11 @@ from pathlib import Path
 import numpy as np
 from lightning.pytorch.strategies import Strategy
 
-from datamodules.cache import (
-    clear_temporaries,
-    config_hash,
-    load_arrays,
-    save_arrays,
-    write_json,
-)
+from datamodules.cache import clear_temporaries, config_hash, load_arrays, save_arrays, write_json
 from datamodules.datasets import PatchStore
 from datamodules.errors import DataError
 from datamodules.keypoints import KeypointParams
-from datamodules.pairs import (
-    PairParams,
-    evaluation_pairs,
-    negative_pairs,
-    positive_pairs,
-)
+from datamodules.pairs import PairParams, evaluation_pairs, negative_pairs, positive_pairs
 from datamodules.parallel import PartJob, run_jobs
 from datamodules.patches import PatchParams
 from datamodules.scans.sequence import ScanSequence

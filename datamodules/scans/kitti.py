@@ -14,16 +14,8 @@ import numpy as np
 from datamodules.errors import DataError
 from datamodules.scans.files import frame_files
 from datamodules.scans.io import read_bin, write_bin
-from datamodules.scans.poses import (
-    calib_transform,
-    camera_to_sensor,
-    oxts_to_poses,
-    read_calib,
-    read_poses,
-    relative_to_first,
-    sensor_to_camera,
-    write_poses,
-)
+from datamodules.scans.poses import (calib_transform, camera_to_sensor, oxts_to_poses, read_calib, read_poses,
+                                     relative_to_first, sensor_to_camera, write_poses)
 from datamodules.scans.scan import Scan, make_scan
 from datamodules.scans.sequence import ScanSequence
 from datamodules.scans.sweep import deskew

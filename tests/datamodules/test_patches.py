@@ -4,14 +4,7 @@ import numpy as np
 import pytest
 
 from datamodules.errors import DataError
-from datamodules.patches import (
-    EMPTY,
-    PatchExtractor,
-    PatchParams,
-    channel_names,
-    decode,
-    extract_patches,
-)
+from datamodules.patches import EMPTY, PatchExtractor, PatchParams, channel_names, decode, extract_patches
 from datamodules.scans.synthetic.sequence import SyntheticSequence
 
 EXACT = PatchParams(cube_size=1.6, grid_factor=0)

@@ -15,21 +15,9 @@ from datamodules.scans.synthetic.sequence import SyntheticSequence
 from tests.conftest import DATA, REPO
 from zoo import Descriptor
 from zoo.cli.align import align_objects
-from zoo.evaluation.objects import (
-    ObjectParams,
-    SceneObject,
-    cluster_objects,
-    clusters,
-    instance_objects,
-)
+from zoo.evaluation.objects import ObjectParams, SceneObject, cluster_objects, clusters, instance_objects
 from zoo.models.module import DescriptorModule
-from zoo.registration.motion import (
-    RansacParams,
-    kabsch,
-    motion_errors,
-    ransac,
-    transform,
-)
+from zoo.registration.motion import RansacParams, kabsch, motion_errors, ransac, transform
 
 
 def _motion(angles, translation) -> np.ndarray:

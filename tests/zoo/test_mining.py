@@ -6,15 +6,8 @@ from datamodules.batches import Pairs, PlacedPairs, PositivePairs
 from datamodules.errors import DataError
 from zoo.models.heads.hinge import HingeHead
 from zoo.models.heads.towers import TowersHead
-from zoo.models.mining import (
-    MiningParams,
-    _hard_negative_loss,
-    _other_side_negative_loss,
-    hard_negative_loss,
-    hardest_negatives,
-    mined_loss,
-    shuffled_negatives,
-)
+from zoo.models.mining import (MiningParams, _hard_negative_loss, _other_side_negative_loss,
+                               hard_negative_loss, hardest_negatives, mined_loss, shuffled_negatives)
 from zoo.models.module import DescriptorModule
 
 # places: sequence, track, world x, y, z (mm)

@@ -35,20 +35,9 @@ from zoo.cli.app import clean_errors, write_outputs
 from zoo.descriptors.base import Descriptor, Features
 from zoo.evaluation.data import evaluation_data
 from zoo.evaluation.methods import checkpoint_note, descriptors
-from zoo.evaluation.objects import (
-    ObjectParams,
-    SceneObject,
-    object_source,
-    static_objects,
-)
+from zoo.evaluation.objects import ObjectParams, SceneObject, object_source, static_objects
 from zoo.plots import alignment_figure
-from zoo.registration.motion import (
-    RansacParams,
-    kabsch,
-    motion_errors,
-    ransac,
-    transform,
-)
+from zoo.registration.motion import RansacParams, kabsch, motion_errors, ransac, transform
 
 ERRORS = ("raw_te", "raw_re", "ransac_te", "ransac_re")
 

@@ -66,6 +66,11 @@ def cpu_model() -> str:
     return platform.processor() or platform.machine()
 
 
+def machine() -> str:
+    """The CPU and the threads torch uses, as reports name the machine."""
+    return f"{cpu_model()}, {torch.get_num_threads()} threads"
+
+
 def _git(*args: str) -> str | None:
     try:
         out = subprocess.run(["git", "-C", str(REPO), *args], capture_output=True, text=True, timeout=10)
@@ -88,7 +93,7 @@ def provenance() -> dict:
     status = _git("status", "--porcelain") if commit else None
     dirty = None if status is None else bool(status)
     return {"command": command, "commit": commit, "dirty": dirty,
-            "machine": f"{cpu_model()}, {torch.get_num_threads()} threads", "torch": torch.__version__,
+            "machine": machine(), "torch": torch.__version__,
             "date": datetime.now(timezone.utc).isoformat(timespec="seconds")}
 
 

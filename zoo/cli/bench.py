@@ -8,19 +8,8 @@ from omegaconf import DictConfig
 
 from datamodules.configs import CONFIG_DIR
 from datamodules.params import check_choices
-from zoo.benchmarks import (
-    api,
-    cache,
-    handcrafted,
-    icp,
-    inference,
-    models,
-    patches,
-    realism,
-    simulator,
-    tables,
-)
-from zoo.cli.app import clean_errors, cpu_model, write_outputs
+from zoo.benchmarks import api, cache, handcrafted, icp, inference, models, patches, realism, simulator, tables
+from zoo.cli.app import clean_errors, machine, write_outputs
 
 SUITES = {"simulator": simulator.run, "icp": icp.run, "patches": patches.run, "models": models.run,
           "handcrafted": handcrafted.run, "api": api.run, "inference": inference.run,
@@ -31,8 +20,7 @@ SUITES = {"simulator": simulator.run, "icp": icp.run, "patches": patches.run, "m
 @clean_errors
 def main(cfg: DictConfig) -> None:
     check_choices(cfg.suites, SUITES, "suites")
-    machine = f"{cpu_model()}, {torch.get_num_threads()} threads, torch {torch.__version__}"
-    metrics, sections = {}, [f"# Benchmarks\n\nmachine: {machine}\n"]
+    metrics, sections = {}, [f"# Benchmarks\n\nmachine: {machine()}, torch {torch.__version__}\n"]
     for name in cfg.suites:
         suite_metrics, section = SUITES[name](cfg[name], cfg.data)
         metrics |= suite_metrics

@@ -22,14 +22,9 @@ from datamodules.extraction import EXTRACTION_VERSION
 from datamodules.keypoints import KeypointParams, keypoint_params
 from datamodules.patches import PatchExtractor, PatchParams, decode
 from zoo.descriptors.base import Descriptor
-from zoo.descriptors.inference import (
-    CPU_BATCH,
-    GPU_BATCH,
-    CompiledGraph,
-    inference_graph,
-)
+from zoo.descriptors.inference import CPU_BATCH, GPU_BATCH, CompiledGraph, inference_graph
 from zoo.descriptors.matching import Pairwise
-from zoo.descriptors.pretrained import PREFIX, card, is_pretrained, load_pretrained
+from zoo.descriptors.pretrained import is_pretrained, load_pretrained
 from zoo.models.checkpoints import default_data_info, load_module, resolve_checkpoint
 from zoo.models.module import DescriptorModule
 from zoo.models.precision import cpu_precision
@@ -74,8 +69,8 @@ class LearnedDescriptor(Descriptor, kind="learned"):
     def from_checkpoint(cls, path: str | Path, device: str | None = None, **kwargs) -> LearnedDescriptor:
         """A `.ckpt` as `resolve_checkpoint` finds it, or a shipped model named `pretrained:NAME`."""
         if is_pretrained(path):
-            module, digest = load_pretrained(str(path))
-            return cls(module, f"{module.name}@{PREFIX}{card(str(path)).name}:{digest}", device, **kwargs)
+            module, tag = load_pretrained(str(path))
+            return cls(module, f"{module.name}@{tag}", device, **kwargs)
         path = resolve_checkpoint(path)
         module = load_module(path)
         digest = hashlib.sha1(path.read_bytes()).hexdigest()[:12]

@@ -15,7 +15,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from omegaconf import OmegaConf
-from safetensors.torch import load_file, save_file
+from safetensors.torch import load, save_file
 
 from datamodules.errors import DataError
 from datamodules.patches import PatchParams
@@ -78,16 +78,18 @@ def card(name: str | None) -> ModelCard:
 
 
 def load_pretrained(name: str | None) -> tuple[DescriptorModule, str]:
-    """The module of shipped model `name` (None: the default), in eval mode, and a digest of its weights."""
+    """The module of shipped model `name` (None: the default), in eval mode, and its tag `pretrained:NAME:`
+    with a digest of its weights."""
     c = card(name)
     if not c.weights.is_file():
         raise DataError(f"{c.weights}: weights of pretrained model {c.name!r} missing; reinstall the package")
     module = DescriptorModule(**c.model)
     own = module.state_dict()
-    state = {k: v.to(own[k].dtype) if k in own else v for k, v in load_file(c.weights).items()}
+    data = c.weights.read_bytes()
+    state = {k: v.to(own[k].dtype) if k in own else v for k, v in load(data).items()}
     check_weights(c.weights, module, state)
     module.load_state_dict(state)
-    return module.eval(), hashlib.sha1(c.weights.read_bytes()).hexdigest()[:12]
+    return module.eval(), f"{PREFIX}{c.name}:{hashlib.sha1(data).hexdigest()[:12]}"
 
 
 def save_pretrained(ckpt: dict, card_fields: dict, fp16: bool = True) -> ModelCard:

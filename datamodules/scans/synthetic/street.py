@@ -11,15 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from datamodules.scans.synthetic.meshes import (
-    Mesh,
-    MeshBuilder,
-    blob,
-    box,
-    cylinder,
-    tiles,
-    yaw_matrix,
-)
+from datamodules.scans.synthetic.meshes import Mesh, MeshBuilder, blob, box, cylinder, tiles, yaw_matrix
 
 GLASS = 0.05
 PLATE = 0.95

@@ -2,14 +2,8 @@ import numpy as np
 import pytest
 
 from datamodules.errors import DataError
-from datamodules.scans.poses import (
-    EARTH_RADIUS,
-    camera_to_sensor,
-    oxts_to_poses,
-    read_poses,
-    sensor_to_camera,
-    write_poses,
-)
+from datamodules.scans.poses import (EARTH_RADIUS, camera_to_sensor, oxts_to_poses, read_poses,
+                                     sensor_to_camera, write_poses)
 
 
 def _random_pose(rng):
