@@ -5,7 +5,7 @@ defaults:
   - paths: default
   - hydra: default
 
-suites: [simulator, icp, patches, models, handcrafted, api, inference, tables, cache, realism]
+suites: [simulator, icp, patches, models, handcrafted, api, matching, inference, tables, cache, realism]
 simulator:
   frames: 30
   seed: 0
@@ -47,6 +47,18 @@ api:
   ckpt: null          # a trained checkpoint or run; null: an untrained backbone + head (speed only)
   backbone: densenet
   head: metric
+  repeats: 3
+matching:
+  # Descriptor.match of two whole scans by candidates against exact all-pairs matching (zoo/benchmarks/matching.py).
+  scans:                # two frames of a real drive (simulated ones where absent)
+    - ${paths.root_dir}/../shared/data/real/hdl64e_drive_pcd/0000000000.pcd
+    - ${paths.root_dir}/../shared/data/real/hdl64e_drive_pcd/0000000002.pcd
+  keypoint_radius: 0.3
+  keypoints: 10000      # per scan
+  ckpt: pretrained:default
+  candidates: [4, 8, 16]
+  exact_size: 1500      # keypoints per scan of the exact all-pairs reference
+  euclidean: pretrained:hinge   # a Euclidean model's exact matching beside; null: none
   repeats: 3
 inference:
   # The inference graph lever by lever (zoo/descriptors/inference.py) on random patches, FLOPs and share of the matmul peak;

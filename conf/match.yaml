@@ -14,8 +14,11 @@ ckpt: null              # or a trained run directory / .ckpt (zoo.train)
 handcrafted: null       # or a handcrafted baseline: fpfh | shot | 3dsc
 radius: 1.6             # the handcrafted neighbourhood radius (m)
 keypoints:              # the descriptor's keypoint sampling where set (null: as it was trained)
-  radius: null          # uniform-sampling leaf (m), e.g. 1.5 for fewer keypoints and faster matching
+  radius: 0.5           # uniform-sampling leaf (m): denser than training's 1 m, so both scans have keypoints near
+                        # each other's; 1.0-1.5 for fewer keypoints and faster describing
   min_points: null      # fewest scan points in a keypoint's cube
+  min_height: 0.5       # m above the ground (0: keep the ground): ground patches look alike at the same range
+                        # from every sensor, and their matches pull RANSAC towards the identity
 truth: null             # a 4x4 file (b's frame -> a's) to report the errors against
 out: ${paths.output_dir}
 min_inliers: 12         # fewer RANSAC inliers: not trusted
@@ -23,6 +26,7 @@ min_fitness: 0.3        # a lower ICP fitness (share of b's points within icp_di
 registration:
   mutual: true          # keep a match only if each side is among the other's top_k best
   top_k: 1
+  exact: null           # true: all pairs through a learned metric (minutes); false: candidates; null: the model's way
   icp: true             # refine RANSAC's motion with point-to-plane ICP on the full scans
   icp_voxel: 0.3
   icp_distance: 1.0

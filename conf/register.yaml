@@ -8,12 +8,16 @@ defaults:
 ckpts: []
 handcrafted: [fpfh]                # FPFH + RANSAC: the baseline
 radius: ${data.patch.cube_size}   # handcrafted neighbourhood radius
-keypoint_radius: ${data.keypoints.radius}   # uniform-sampling leaf on the whole scan (m)
+keypoint_radius: 0.5              # uniform-sampling leaf on the whole scan (m), as zoo.match
+min_height: 0.5                   # keypoints at least this high above the ground (m; 0: the ground too), as zoo.match
 max_pairs: null                   # stop after this many pairs
+yaw: false                        # turn scan b of each pair by a random yaw about its sensor's z axis
+seed: 0                           # of those yaws
 registration:
   min_distance: 10.0   # m between the sensor positions of a pair
   mutual: true         # keep a match only if each side is among the other's top_k best
   top_k: 1             # matches per source keypoint
+  exact: null          # true: all pairs through a learned metric (minutes a pair); false: candidates; null: the model's way
   icp: true            # refine RANSAC's motion with point-to-plane ICP
   icp_voxel: 0.3
   icp_distance: 1.0

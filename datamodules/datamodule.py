@@ -23,6 +23,7 @@ import numpy as np
 from torch.utils.data import DataLoader, Dataset
 
 from datamodules.augment import AugmentParams
+from datamodules.batching import PlaceBatches
 from datamodules.cache import DEFAULT_CACHE
 from datamodules.datasets import NEGATIVES, FixedPairs, PairPatches, PatchStore, TrainPairs
 from datamodules.errors import DataError
@@ -61,12 +62,14 @@ class PatchPairDataModule(L.LightningDataModule):
                  channels: tuple[str, ...] | list[str] = CHANNELS, cache_dir: str | Path | None = None,
                  batch_size: int = 64, eval_batch_size: int = 256, num_workers: int = 2, name: str = "data",
                  extract_workers: int | None = None, storage: str = "sparse", augment: dict | None = None,
-                 negatives: str = "in_batch", worker_nice: int = 10, **info):
+                 negatives: str = "in_batch", worker_nice: int = 10, neighbours: int = 0,
+                 neighbour_radius: float = 4.0, **info):
         """`extract_workers`: processes extracting sequences at once (None: the cores, shared by the DDP
         processes of a node); `storage`: how the cache stores patches (`datamodules.storage`);
         `augment`: training-time augmentation (`datamodules.augment`, not part of the cache);
         `negatives`: where the training batches' negative pairs come from, `in_batch` or `sampled`
-        (`TrainPairs`; not part of the cache either); `worker_nice`: how much lower the loader workers'
+        (`TrainPairs`; not part of the cache either); `neighbours`, `neighbour_radius`: in-batch batches
+        drawn around places (`datamodules.batching.PlaceBatches`; 0: random batches); `worker_nice`: how much lower the loader workers'
         scheduling priority is than training's (`datamodules.workers`; 0: the same);
         `info`: descriptive keys of the data config (root, poses, layout), kept for reports."""
         super().__init__()
@@ -80,6 +83,10 @@ class PatchPairDataModule(L.LightningDataModule):
         if negatives not in NEGATIVES:
             raise DataError(f"data.negatives={negatives}: choose one of {list(NEGATIVES)}")
         self.negatives = negatives
+        if neighbours and negatives != "in_batch":
+            raise DataError(f"data.neighbours={neighbours} draws batches of positive pairs around places for in-batch "
+                            f"negatives; with data.negatives={negatives} set data.neighbours=0")
+        self.neighbours, self.neighbour_radius = neighbours, neighbour_radius
         self.channels = tuple(channels)
         if not self.channels or any(c not in CHANNELS for c in self.channels):
             raise DataError(f"data.channels={list(self.channels)}: choose one or both of {list(CHANNELS)}")
@@ -192,7 +199,13 @@ class PatchPairDataModule(L.LightningDataModule):
         if items < self.batch_size:  # drop_last: no batch at all
             raise DataError(f"data.sequences.train gives {items} training items ({self.negatives} negatives), fewer "
                             f"than data.batch_size={self.batch_size}: give more sequences or a smaller batch")
-        return self._loader("train", shuffle=True)
+        if not self.neighbours:
+            return self._loader("train", shuffle=True)
+        dataset = self._dataset("train")
+        places = dataset.store.places(dataset.positives[:, 0])
+        batches = PlaceBatches(places[:, 2:] / 1000.0, places[:, 0], self.batch_size, self.neighbours,
+                               self.neighbour_radius, self.pairs.seed)
+        return loader(dataset, self.num_workers, self.worker_nice, batch_sampler=batches)
 
     def val_dataloader(self) -> DataLoader:
         return self._loader("val", shuffle=False)

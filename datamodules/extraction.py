@@ -10,12 +10,12 @@ from datamodules.patches import PatchExtractor, PatchParams
 from datamodules.scans.sequence import ScanSequence
 from datamodules.tracks import TrackParams, track, true_match
 
-EXTRACTION_VERSION = 2  # part of the cache key: bump when extraction output changes (2: unmirrored patches)
+EXTRACTION_VERSION = 2  # part of the cache key: bump when extraction output changes
 
 
 @dataclass
 class Extraction:
-    """The observations of one sequence, `tracks.frames` consecutive rows per track."""
+    """The observations of one sequence, `tracks.frames` consecutive rows per track (one per window frame)."""
 
     patches: np.ndarray  # (P, 2 x scales, R, R) uint8
     track: np.ndarray  # (P,) int64, local to the sequence
@@ -27,10 +27,10 @@ class Extraction:
 def extract_sequence(seq: ScanSequence, keypoints: KeypointParams, tracks: TrackParams,
                      patch: PatchParams, progress=None) -> Extraction:
     """Track keypoints through every window of `seq` and cut the patches of all observations."""
-    windows = tracks.windows(len(seq), seq.name)
+    windows = tracks.windows(seq.poses, seq.name)
     parts, n_keypoints, n_tracks, agree, offset = [], 0, 0, [], 0
-    for start in (progress(windows) if progress else windows):
-        scans = [seq[start + i] for i in range(tracks.frames)]
+    for frames in (progress(windows) if progress else windows):
+        scans = [seq[f] for f in frames]
         extractors = [PatchExtractor(s.points, s.intensity, patch) for s in scans]
         keys = select_keypoints(scans[0].points, extractors[0], keypoints)
         observed = track(scans, keys, tracks.radius)  # (K, frames)
@@ -45,7 +45,7 @@ def extract_sequence(seq: ScanSequence, keypoints: KeypointParams, tracks: Track
         k = len(observed)
         parts.append((patches.reshape(k * tracks.frames, *patches.shape[2:]),
                       np.repeat(np.arange(k) + offset, tracks.frames),
-                      np.tile(np.arange(tracks.frames) + start, k).astype(np.int32),
+                      np.tile(np.asarray(frames), k).astype(np.int32),
                       world.reshape(-1, 3).astype(np.float32)))
         offset += k
     res = patch.resolution

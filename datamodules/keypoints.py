@@ -1,6 +1,8 @@
 """Keypoints by uniform sampling, as `pcl::UniformSampling`: a voxel grid whose leaf is the sampling
 radius, keeping in each occupied voxel the point nearest the voxel centre. Keypoints whose patch cube
-holds fewer than `min_points` scan points are dropped (as in the authors' code)."""
+holds fewer than `min_points` scan points are dropped (as in the authors' code), and with `min_height` > 0
+those less than that high above the ground (the lowest return within `GROUND_REACH` horizontally, so
+sloping streets keep their kerbs and the ground its own height)."""
 from __future__ import annotations
 
 from collections.abc import Mapping
@@ -12,6 +14,8 @@ from datamodules.errors import DataError
 from datamodules.params import config_params
 from datamodules.patches import PatchExtractor, PatchParams
 
+GROUND_REACH = 2.0  # m: the ground under a keypoint is the lowest return within this horizontal distance
+
 
 @dataclass(frozen=True)
 class KeypointParams:
@@ -19,12 +23,15 @@ class KeypointParams:
 
     radius: float = 1.0
     min_points: int = 100
+    min_height: float = 0.0
 
     def __post_init__(self) -> None:
         if not self.radius > 0:
             raise DataError(f"data.keypoints.radius={self.radius}: the sampling radius must be > 0 (m)")
         if self.min_points < 0:
             raise DataError(f"data.keypoints.min_points={self.min_points}: must be >= 0")
+        if not self.min_height >= 0:
+            raise DataError(f"data.keypoints.min_height={self.min_height}: must be >= 0 (m above the ground; 0 = all)")
 
 
 def keypoint_params(keypoints: KeypointParams | Mapping | None, recorded: Mapping | None = None) -> KeypointParams:
@@ -48,9 +55,31 @@ def uniform_sample(points: np.ndarray, radius: float) -> np.ndarray:
     return order[first]
 
 
+def height_above_ground(points: np.ndarray, queries: np.ndarray) -> np.ndarray:
+    """(Q,) height of each query above the lowest of `points` within about `GROUND_REACH` horizontally (the
+    lowest of the `GROUND_REACH`-sized grid cells around it)."""
+    cell = GROUND_REACH / 2
+    own = np.floor(points[:, :2] / cell).astype(np.int64)
+    keys, inverse = np.unique(own, axis=0, return_inverse=True)
+    lowest = np.full(len(keys), np.inf)
+    np.minimum.at(lowest, inverse.ravel(), points[:, 2])
+    packed = keys[:, 0] * (1 << 32) + keys[:, 1]
+    at = np.floor(np.asarray(queries)[:, :2] / cell).astype(np.int64)
+    ground = np.full(len(at), np.inf)
+    for dx in (-2, -1, 0, 1, 2):
+        for dy in (-2, -1, 0, 1, 2):
+            key = (at[:, 0] + dx) * (1 << 32) + at[:, 1] + dy
+            i = np.minimum(np.searchsorted(packed, key), len(packed) - 1)
+            ground = np.minimum(ground, np.where(packed[i] == key, lowest[i], np.inf))
+    return np.asarray(queries)[:, 2] - ground
+
+
 def select_keypoints(points: np.ndarray, extractor: PatchExtractor, params: KeypointParams) -> np.ndarray:
-    """Uniformly sampled keypoint indices whose cube (the extractor's) holds at least `min_points` points."""
+    """Uniformly sampled keypoint indices whose cube (the extractor's) holds at least `min_points` points and
+    that lie at least `min_height` above the ground."""
     index = uniform_sample(points, params.radius)
+    if params.min_height > 0:
+        index = index[height_above_ground(points, points[index]) >= params.min_height]
     return index[extractor.counts(points[index]) >= params.min_points]
 
 

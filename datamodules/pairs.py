@@ -10,8 +10,11 @@ from dataclasses import dataclass
 from itertools import combinations
 
 import numpy as np
+import open3d as o3d
 
 from datamodules.errors import DataError
+
+NEAR_CANDIDATES = 256  # nearest observations a near-miss negative is drawn among
 
 
 @dataclass(frozen=True)
@@ -20,6 +23,7 @@ class PairParams:
 
     neg_per_pos: int = 6
     negative_min_distance: float = 2.0
+    negative_max_distance: float | None = None
     test_pairs: int = 100_000
     val_pairs: int = 10_000
     seed: int = 0
@@ -27,6 +31,9 @@ class PairParams:
     def __post_init__(self) -> None:
         if self.neg_per_pos < 1 or self.test_pairs < 2 or self.val_pairs < 2:
             raise DataError("data.pairs: neg_per_pos must be >= 1, test_pairs and val_pairs >= 2")
+        if self.negative_max_distance is not None and not self.negative_max_distance > self.negative_min_distance:
+            raise DataError(f"data.pairs.negative_max_distance={self.negative_max_distance}: must exceed "
+                            f"negative_min_distance={self.negative_min_distance} (m), or null for random places")
 
 
 def positive_pairs(track: np.ndarray) -> np.ndarray:
@@ -42,8 +49,11 @@ def positive_pairs(track: np.ndarray) -> np.ndarray:
 
 
 def negative_pairs(track: np.ndarray, world: np.ndarray, group: np.ndarray, count: int, min_distance: float,
-                   rng: np.random.Generator, max_rounds: int = 100) -> np.ndarray:
-    """(count, 2) random pairs of observations of different tracks at least `min_distance` apart."""
+                   rng: np.random.Generator, max_distance: float | None = None, max_rounds: int = 100) -> np.ndarray:
+    """(count, 2) random pairs of observations of different tracks at least `min_distance` apart; with
+    `max_distance`, near misses: of the same sequence and at most `max_distance` apart."""
+    if max_distance is not None:
+        return near_misses(track, world, group, count, min_distance, max_distance, rng)
     out = rng.integers(0, len(track), (count, 2))
     bad = np.ones(count, bool)
     for _ in range(max_rounds):
@@ -59,15 +69,58 @@ def negative_pairs(track: np.ndarray, world: np.ndarray, group: np.ndarray, coun
                     f"{min_distance} m apart; lower it or use more data")
 
 
+def near_candidates(world: np.ndarray, group: np.ndarray, radius: float, count: int = NEAR_CANDIDATES
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """For each row, its `count` nearest rows of the same group within `radius` in the world (itself
+    included; -1 pads) and their distances (N, count)."""
+    index = np.full((len(world), count), -1, np.int64)
+    dist = np.full((len(world), count), np.inf)
+    for g in np.unique(group):
+        rows = np.flatnonzero(group == g)
+        points = o3d.core.Tensor(np.ascontiguousarray(world[rows], np.float64))
+        nns = o3d.core.nns.NearestNeighborSearch(points)
+        nns.hybrid_index(radius)
+        found, dist2, _ = nns.hybrid_search(points, radius, count)
+        found = found.numpy().astype(np.int64)
+        index[rows] = np.where(found >= 0, rows[np.maximum(found, 0)], -1)
+        dist[rows] = np.where(found >= 0, np.sqrt(np.maximum(dist2.numpy(), 0)), np.inf)
+    return index, dist
+
+
+def pick_valid(candidates: np.ndarray, rows: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """For each of `rows` (each with at least one valid entry), one of its valid (>= 0) `candidates` entries,
+    uniformly."""
+    options = (candidates[rows] >= 0).sum(1)
+    pick = (rng.random(len(rows)) * options).astype(np.int64)
+    ordered = np.sort(np.where(candidates[rows] >= 0, candidates[rows], np.iinfo(np.int64).max), axis=1)
+    return ordered[np.arange(len(rows)), pick]
+
+
+def near_misses(track: np.ndarray, world: np.ndarray, group: np.ndarray, count: int, min_distance: float,
+                max_distance: float, rng: np.random.Generator) -> np.ndarray:
+    """(count, 2) pairs of observations of different tracks in one sequence, `min_distance` to `max_distance`
+    apart in the world: each anchor (drawn uniformly) with one of its partners in that band (uniformly among
+    its `NEAR_CANDIDATES` nearest observations); anchors without one are not drawn."""
+    index, dist = near_candidates(world, group, max_distance)
+    band = np.where((index >= 0) & (dist >= min_distance) & (track[np.maximum(index, 0)] != track[:, None]), index, -1)
+    anchors = np.flatnonzero((band >= 0).any(1))
+    if not len(anchors):
+        raise DataError(f"no two observations of a sequence lie data.pairs.negative_min_distance={min_distance} to "
+                        f"negative_max_distance={max_distance} m apart: widen the band or use more data")
+    anchors = rng.choice(anchors, count)
+    return np.stack([anchors, pick_valid(band, anchors, rng)], 1)
+
+
 def evaluation_pairs(positives: np.ndarray, track: np.ndarray, world: np.ndarray, group: np.ndarray,
-                     count: int, min_distance: float, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+                     count: int, min_distance: float, rng: np.random.Generator,
+                     max_distance: float | None = None) -> tuple[np.ndarray, np.ndarray]:
     """A fixed set of `count` pairs, half matching (drawn from `positives`), in random order (so any prefix,
     as a shortened validation reads, stays balanced), and their labels."""
     if len(positives) == 0:
         raise DataError("no positive pairs to evaluate on: no keypoint was tracked in these sequences")
     n_pos = count // 2
     pos = positives[rng.choice(len(positives), n_pos, replace=n_pos > len(positives))]
-    neg = negative_pairs(track, world, group, count - n_pos, min_distance, rng)
+    neg = negative_pairs(track, world, group, count - n_pos, min_distance, rng, max_distance)
     labels = np.r_[np.ones(n_pos, np.int64), np.zeros(count - n_pos, np.int64)]
     order = rng.permutation(count)
     return np.concatenate([pos, neg])[order], labels[order]

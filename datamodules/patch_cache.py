@@ -165,13 +165,13 @@ class PatchCache:
         positives[swap] = positives[swap, ::-1]
         if split == "train":
             negatives = negative_pairs(track, world, group, len(positives) * self.pairs.neg_per_pos,
-                                       self.pairs.negative_min_distance, rng)
+                                       self.pairs.negative_min_distance, rng, self.pairs.negative_max_distance)
             arrays = {"positives": positives, "negatives": negatives}
             stats |= {"negatives": len(negatives), "pairs": len(negatives)}
         else:
             count = self.pairs.test_pairs if split == "test" else self.pairs.val_pairs
             pairs, labels = evaluation_pairs(positives, track, world, group, count,
-                                             self.pairs.negative_min_distance, rng)
+                                             self.pairs.negative_min_distance, rng, self.pairs.negative_max_distance)
             arrays = {"pairs": pairs, "labels": labels, "positives": positives}
             stats["pairs"] = len(pairs)
         save_arrays(root / split / "pairs", arrays, {})

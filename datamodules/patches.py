@@ -2,10 +2,10 @@
 
 A patch is the cube of edge `cube_size` centred on a keypoint, split into `resolution` x `resolution` x 1
 voxels along (right, up); the single voxel layer spans the whole cube along the depth axis.
-Frames (`frame`): `view` — depth = horizontal bearing from the sensor to the keypoint, up = sensor z,
-right = depth x up, the right of a viewer at the sensor looking at the keypoint (so the patch shows the
-surface as the sensor saw it, unmirrored, and rotating the scan about the sensor's z axis leaves patches
-unchanged); `sensor` — the view frame at bearing 0: depth = x, right = -y, up = z.
+Frames (`frame`, `datamodules.frames`): depth = a horizontal direction per keypoint — `view` the bearing
+from the sensor, `sensor` the sensor's x axis, `surface` the local surface's own; up = sensor z; right =
+depth x up, the right of a viewer looking along depth (so the patch shows the surface unmirrored, as seen
+from its front).
 Row 0 is the top of the cube, column 0 its left (-right) side.
 
 Channels: `depth` — mean signed offset of the voxel's points from the keypoint along the depth axis,
@@ -40,9 +40,9 @@ import numba
 import numpy as np
 
 from datamodules.errors import DataError
+from datamodules.frames import FRAMES, NORMAL_VOXEL, surface_directions, surface_normals, view_directions
 
 CHANNELS = ("depth", "intensity")
-FRAMES = ("view", "sensor")
 EMPTY = -1.0
 _OFFSET = 1 << 20  # cell and bucket indices are packed into one int64 as 3 x 21 bits
 numba.config.THREADING_LAYER = "workqueue"  # always available; the TBB found here is too old
@@ -123,8 +123,9 @@ class _Cells:
         self.weight = np.ascontiguousarray(weight[order], np.float64)
         self.isum = np.ascontiguousarray(isum[order], np.float64)
 
-    def run(self, keypoints: np.ndarray, counts_only: bool) -> tuple[np.ndarray, np.ndarray]:
-        """uint8 (K, 2, R, R) patches (R = 1 when `counts_only`) and points per cube (K,)."""
+    def run(self, keypoints: np.ndarray, directions: np.ndarray, counts_only: bool) -> tuple[np.ndarray, np.ndarray]:
+        """uint8 (K, 2, R, R) patches with depth along `directions` (K, 2) (R = 1 when `counts_only`) and
+        points per cube (K,)."""
         params = self.params
         # Visit keypoints in bucket order, so neighbouring cubes read the same cells from cache.
         order = np.argsort(_pack(np.floor(keypoints / (self.cube / BUCKETS_PER_EDGE)).astype(np.int64)))
@@ -132,8 +133,8 @@ class _Cells:
         out = np.zeros((len(keypoints), 2, res, res), np.uint8)
         counts = np.zeros(len(keypoints), np.int64)
         _extract(self.centroid, self.weight, self.isum, self.bucket_keys, self.bucket_starts,
-                 np.ascontiguousarray(keypoints[order]), self.cube, params.resolution, params.frame == "view",
-                 counts_only, out, counts)
+                 np.ascontiguousarray(keypoints[order]), np.ascontiguousarray(directions[order], np.float64),
+                 self.cube, params.resolution, counts_only, out, counts)
         unsort = np.empty_like(order)
         unsort[order] = np.arange(len(order))
         return out[unsort], counts[unsort]
@@ -147,17 +148,32 @@ class PatchExtractor:
         self.points = np.asarray(points, np.float64)
         self.intensity = np.asarray(intensity, np.float64)
         self._cells: dict[float, _Cells] = {}
+        self._normals: tuple[np.ndarray, np.ndarray] | None = None
 
     def _at(self, cube: float) -> _Cells:
         if cube not in self._cells:
             self._cells[cube] = _Cells(self.points, self.intensity, cube, self.params)
         return self._cells[cube]
 
+    def directions(self, keypoints: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(K, 2) depth directions of the keypoints' patches in the patch frame, and (K,) whether the frame is
+        defined there (always, except `surface` where it falls back to `view`)."""
+        keypoints = np.asarray(keypoints, np.float64).reshape(-1, 3)
+        frame = self.params.frame
+        if frame == "surface":
+            if self._normals is None:
+                self._normals = surface_normals(self.points, self.params.cube_size * NORMAL_VOXEL)
+            return surface_directions(*self._normals, keypoints, self.params.cube_size / 2)
+        if frame == "view":
+            return view_directions(keypoints), np.ones(len(keypoints), bool)
+        return np.tile([1.0, 0.0], (len(keypoints), 1)), np.ones(len(keypoints), bool)
+
     def patches(self, keypoints: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """uint8 patches (K, 2 x scales, R, R) — channels (depth, intensity) per scale, 0 = empty — and
         points per `cube_size` cube (K,)."""
         keypoints = np.asarray(keypoints, np.float64).reshape(-1, 3)
-        runs = [self._at(cube).run(keypoints, False) for cube in self.params.cubes]
+        directions = self.directions(keypoints)[0]
+        runs = [self._at(cube).run(keypoints, directions, False) for cube in self.params.cubes]
         patches = np.concatenate([codes for codes, _ in runs], axis=1)
         if 1.0 in self.params.scales:  # that pass counted the points of the cube_size cube
             return patches, runs[self.params.scales.index(1.0)][1]
@@ -166,7 +182,7 @@ class PatchExtractor:
     def counts(self, keypoints: np.ndarray) -> np.ndarray:
         """Number of scan points inside each keypoint's `cube_size` cube (K,)."""
         keypoints = np.asarray(keypoints, np.float64).reshape(-1, 3)
-        return self._at(self.params.cube_size).run(keypoints, True)[1]
+        return self._at(self.params.cube_size).run(keypoints, self.directions(keypoints)[0], True)[1]
 
 
 def extract_patches(points: np.ndarray, intensity: np.ndarray, keypoints: np.ndarray,
@@ -190,7 +206,7 @@ def decode(codes: np.ndarray, channels: tuple[str, ...] = CHANNELS) -> np.ndarra
 
 
 @numba.njit(parallel=True, cache=True)
-def _extract(centroid, weight, isum, bucket_keys, bucket_starts, keypoints, cube, res, view, counts_only,
+def _extract(centroid, weight, isum, bucket_keys, bucket_starts, keypoints, directions, cube, res, counts_only,
              out, counts):
     """All keypoints in parallel chunks; each chunk reuses one accumulator, clearing only touched voxels."""
     chunks = min(len(keypoints), 64)
@@ -198,20 +214,17 @@ def _extract(centroid, weight, isum, bucket_keys, bucket_starts, keypoints, cube
         acc = np.zeros((3, res, res), np.float32)
         touched = np.empty(res * res, np.int64)
         for k in range(c, len(keypoints), chunks):
-            _one(centroid, weight, isum, bucket_keys, bucket_starts, keypoints, k, cube, res, view,
+            _one(centroid, weight, isum, bucket_keys, bucket_starts, keypoints, directions, k, cube, res,
                  counts_only, out, counts, acc, touched)
 
 
 @numba.njit(cache=True)
-def _one(centroid, weight, isum, bucket_keys, bucket_starts, keypoints, k, cube, res, view, counts_only,
+def _one(centroid, weight, isum, bucket_keys, bucket_starts, keypoints, directions, k, cube, res, counts_only,
          out, counts, acc, touched):
     half = cube / 2.0
     scale = res / cube
     kx, ky, kz = keypoints[k, 0], keypoints[k, 1], keypoints[k, 2]
-    dx, dy = 1.0, 0.0
-    norm = np.sqrt(kx * kx + ky * ky)
-    if view and norm > 1e-9:
-        dx, dy = kx / norm, ky / norm
+    dx, dy = directions[k, 0], directions[k, 1]
     rx, ry = dy, -dx  # right = depth x up
     total = 0.0
     n_touched = 0

@@ -8,6 +8,13 @@ two later frames' points can otherwise be 2 x radius apart). A keypoint that fai
 dropped, so surfaces that moved (cars driving by) and ambiguous places drop out. Windows of `frames`
 frames start every `stride` frames; `stride = frames` makes every frame belong to one window.
 
+Wide baselines (`min_baseline` > 0): a window's frames are not consecutive but spread along the drive, each
+the first frame whose sensor lies at least `min_baseline` from the previous one's; every positive pair then
+sees its place from sensor positions at least `min_baseline` apart, the widest about
+(`frames` - 1) x `min_baseline`. The checks are the same, so a track holds only surface points every frame
+saw (occlusion and the changed view drop the rest). A list of baselines gives the windows of each (`[0, 4]`:
+consecutive frames and frames 4 m apart), so training sees both short and wide baselines.
+
 The gate trades label precision for tracks. Share of positive pairs whose noise-free surface points lie
 within 0.2 m (simulated HDL-64E, seeds 2000-2001, 4 windows), and tracks per keypoint: gate 0.2 m without
 the agreement check 95.4 % (66 %); with it: 0.2 m 98.0 % (59 %), 0.15 m 99.1 % (52 %), 0.1 m 99.5 % (38 %).
@@ -36,6 +43,7 @@ class TrackParams:
     radius: float = 0.2
     stride: int = 5
     eval_radius: float = 0.1
+    min_baseline: tuple[float, ...] = (0.0,)
 
     def __post_init__(self) -> None:
         if self.frames < 2:
@@ -45,17 +53,50 @@ class TrackParams:
                 raise DataError(f"data.tracks.{key}={getattr(self, key)}: must be > 0 (m)")
         if self.stride < 1:
             raise DataError(f"data.tracks.stride={self.stride}: must be >= 1")
+        value = self.min_baseline
+        try:
+            baselines = (float(value),) if isinstance(value, (int, float)) else tuple(float(b) for b in value)
+        except (TypeError, ValueError):
+            baselines = ()
+        if not baselines or not all(b >= 0 for b in baselines):
+            raise DataError(f"data.tracks.min_baseline={value}: give one or more distances >= 0 (m; 0 = "
+                            "consecutive frames)")
+        object.__setattr__(self, "min_baseline", baselines)
 
     def split(self, split: str) -> TrackParams:
         """The tracking of `split`: validation and test with the evaluation gate."""
         return self if split == "train" else replace(self, radius=self.eval_radius)
 
-    def windows(self, length: int, name: str) -> range:
-        """First frames of the tracking windows of a sequence of `length` frames."""
+    def windows(self, poses: np.ndarray, name: str) -> list[list[int]]:
+        """The frames of each tracking window of a sequence with sensor->world `poses` (N, 4, 4)."""
+        length = len(poses)
         if length < self.frames:
             raise DataError(f"sequence {name}: {length} frames, but tracking needs at least "
                             f"data.tracks.frames={self.frames}; use a longer sequence or span")
-        return range(0, length - self.frames + 1, self.stride)
+        return [frames for baseline in self.min_baseline for frames in self._spaced(poses, baseline, name)]
+
+    def _spaced(self, poses: np.ndarray, baseline: float, name: str) -> list[list[int]]:
+        """The windows of frames at least `baseline` apart (0: consecutive frames)."""
+        length = len(poses)
+        if baseline == 0:
+            return [list(range(start, start + self.frames)) for start in range(0, length - self.frames + 1, self.stride)]
+        position = poses[:, :3, 3]
+        windows = []
+        for start in range(0, length, self.stride):
+            frames = [start]
+            for f in range(start + 1, length):
+                if len(frames) == self.frames:
+                    break
+                if np.linalg.norm(position[f] - position[frames[-1]]) >= baseline:
+                    frames.append(f)
+            if len(frames) == self.frames:
+                windows.append(frames)
+        if not windows:
+            travel = np.linalg.norm(np.diff(position, axis=0), axis=1).sum()
+            raise DataError(f"sequence {name}: its sensor travels {travel:.1f} m, too little for "
+                            f"data.tracks.frames={self.frames} frames at least data.tracks.min_baseline="
+                            f"{baseline:g} m apart; lower either or use a longer sequence")
+        return windows
 
 
 class NearestIndex:

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from datamodules.errors import DataError
-from datamodules.keypoints import KeypointParams, select_keypoints, uniform_sample
+from datamodules.keypoints import KeypointParams, height_above_ground, select_keypoints, uniform_sample
 from datamodules.patches import PatchExtractor, PatchParams
 from datamodules.scans.scan import Scan
 from datamodules.scans.synthetic.sequence import SyntheticSequence
@@ -94,8 +94,54 @@ def test_tracks_agree_with_simulator_correspondences():
     assert not np.isin(scans[0].object_ids[observed[:, 0]], movers).any()
 
 
+def test_min_height_drops_keypoints_on_the_ground_of_a_sloping_street():
+    rng = np.random.default_rng(4)
+    ground = rng.uniform([-10, -10, 0], [10, 10, 0], (20000, 3))
+    ground[:, 2] = 0.1 * ground[:, 0]  # a 10 % slope: 2 m of height across the scan
+    pole = rng.uniform([3.0, 3.0, 0.0], [3.2, 3.2, 3.0], (3000, 3))
+    pole[:, 2] += 0.3
+    pts = np.concatenate([ground, pole])
+    height = height_above_ground(pts, np.array([[-8.0, 0, -0.8], [8.0, 0, 0.8], [3.1, 3.1, 2.8]]))
+    np.testing.assert_allclose(height, [0.0, 0.0, 2.5], atol=0.3)
+    ex = PatchExtractor(pts, np.zeros(len(pts)), PatchParams(cube_size=1.6))
+    keys = select_keypoints(pts, ex, KeypointParams(radius=1.0, min_points=1, min_height=0.5))
+    assert len(keys) > 0 and (keys >= len(ground)).all()
+
+
+def _poses_along_x(steps: list[float]) -> np.ndarray:
+    poses = np.tile(np.eye(4), (len(steps) + 1, 1, 1))
+    poses[:, 0, 3] = np.r_[0.0, np.cumsum(steps)]
+    return poses
+
+
+def test_wide_baseline_windows_take_the_first_frame_far_enough_from_the_last():
+    poses = _poses_along_x([1.0] * 20)  # frame f at x = f
+    assert TrackParams(frames=3, stride=10, min_baseline=4.0).windows(poses, "s") == [[0, 4, 8], [10, 14, 18]]
+    assert TrackParams(frames=2, stride=1).windows(poses[:4], "s") == [[0, 1], [1, 2], [2, 3]]
+    both = TrackParams(frames=3, stride=10, min_baseline=[0, 4.0])  # consecutive windows, then the wide ones
+    assert both.windows(poses, "s") == [[0, 1, 2], [10, 11, 12], [0, 4, 8], [10, 14, 18]]
+
+
+def test_wide_baseline_tracks_see_one_surface_point_from_distant_sensors():
+    seq = SyntheticSequence(seed=7, frames=24)
+    params = TrackParams(frames=2, min_baseline=12.0, stride=24)
+    (frames,) = params.windows(seq.poses, seq.name)
+    assert np.linalg.norm(seq.poses[frames[1], :3, 3] - seq.poses[frames[0], :3, 3]) >= 12.0
+    scans = [seq[f] for f in frames]
+    observed = track(scans, uniform_sample(scans[0].points, 1.0), 0.15)
+    assert len(observed) > 100
+    # both observations within the gate of one surface point: their exact points within twice the gate
+    assert true_match(scans[0], scans[1], observed[:, 0], observed[:, 1], 0.3).mean() >= 0.99
+    assert true_match(scans[0], scans[1], observed[:, 0], observed[:, 1], 0.15).mean() >= 0.9
+
+
 def test_track_config_is_checked():
     with pytest.raises(DataError, match="data.tracks.frames=5"):
-        TrackParams().windows(3, "short")
+        TrackParams().windows(np.tile(np.eye(4), (3, 1, 1)), "short")
+    with pytest.raises(DataError, match="sequence s: its sensor travels 20.0 m.*min_baseline=15 m"):
+        TrackParams(frames=3, min_baseline=15.0).windows(_poses_along_x([1.0] * 20), "s")
+    for bad in (-1.0, [], [0, -2], "far"):
+        with pytest.raises(DataError, match="min_baseline=.*give one or more distances >= 0"):
+            TrackParams(min_baseline=bad)
     with pytest.raises(DataError, match="data.tracks.frames"):
         TrackParams(frames=1)

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from datamodules.errors import DataError
-from datamodules.pairs import evaluation_pairs, negative_pairs, positive_pairs
+from datamodules.pairs import PairParams, evaluation_pairs, negative_pairs, positive_pairs
 
 
 def test_positives_are_all_pairs_within_tracks():
@@ -39,3 +39,19 @@ def test_evaluation_set_is_half_matching_and_seeded():
     np.testing.assert_array_equal(a, b)
     assert la.sum() == 500
     assert ((track[a[:, 0]] == track[a[:, 1]]) == (la == 1)).all()
+
+
+def test_near_miss_negatives_lie_in_their_band_within_one_sequence():
+    rng = np.random.default_rng(3)
+    track = np.repeat(np.arange(400), 2)
+    world = np.repeat(rng.uniform(0, 30, (400, 3)), 2, axis=0)
+    group = np.repeat(np.arange(2), 400)  # two sequences with overlapping coordinates
+    neg = negative_pairs(track, world, group, 4000, 1.0, rng, max_distance=4.0)
+    distance = np.linalg.norm(world[neg[:, 0]] - world[neg[:, 1]], axis=1)
+    assert (track[neg[:, 0]] != track[neg[:, 1]]).all() and (group[neg[:, 0]] == group[neg[:, 1]]).all()
+    assert distance.min() >= 1.0 and distance.max() <= 4.0
+    assert np.percentile(distance, 90) > 3.0  # drawn across the band, not only the nearest partner
+    with pytest.raises(DataError, match="negative_min_distance=5.0 to negative_max_distance=6.0"):
+        negative_pairs(track, world * 0, group, 10, 5.0, rng, max_distance=6.0)
+    with pytest.raises(DataError, match="negative_max_distance=1.0: must exceed"):
+        PairParams(negative_min_distance=2.0, negative_max_distance=1.0)

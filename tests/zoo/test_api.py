@@ -15,7 +15,7 @@ from tests.conftest import DATA, SHORT, compose_train, untrained
 from zoo import Descriptor, Features, Matches
 from zoo.cli.train import train
 from zoo.descriptors.learned import LearnedDescriptor
-from zoo.descriptors.matching import top_k_matches
+from zoo.descriptors.matching import candidate_matches, euclidean, top_k_matches
 from zoo.models.module import DescriptorModule
 
 
@@ -92,10 +92,32 @@ def test_factorised_metric_scores_equal_the_naive_head_call():
         fast = d.module.head.pairwise(a, b)
         naive = d.module.head.score(a.repeat_interleave(len(b), 0), b.repeat(len(a), 1)).view(len(a), len(b))
     torch.testing.assert_close(fast, naive, atol=1e-4, rtol=0)
-    m = d.match(Features(np.zeros((37, 3)), a.numpy(), d.identity), Features(np.zeros((23, 3)), b.numpy(), d.identity),
-                mutual=False)
+    fa, fb = Features(np.zeros((37, 3)), a.numpy(), d.identity), Features(np.zeros((23, 3)), b.numpy(), d.identity)
+    m = d.match(fa, fb, mutual=False, exact=True)
     np.testing.assert_array_equal(m.b, naive.argmax(1).numpy())
     np.testing.assert_allclose(m.scores, naive.max(1).values.numpy(), atol=1e-4)
+    d.candidates = 23  # every pair a candidate: the metric's own matches, through the factorised pair scores
+    for mutual in (False, True):
+        fast, exact = d.match(fa, fb, mutual=mutual), d.match(fa, fb, mutual=mutual, exact=True)
+        np.testing.assert_array_equal(np.c_[fast.a, fast.b], np.c_[exact.a, exact.b])
+        np.testing.assert_allclose(fast.scores, exact.scores, atol=1e-4)
+
+
+@pytest.mark.parametrize("top_k", [1, 2])
+def test_candidate_matching_equals_exact_matching_when_the_candidates_hold_the_best(top_k):
+    # Scores are minus the Euclidean distance in 16 dimensions: the candidate search (on the same distances)
+    # always holds each row's best, so the candidates' matches are the exact ones.
+    torch.manual_seed(2)
+    a, b = torch.randn(300, 16), torch.randn(200, 16)
+
+    def pair_scores(x, y, ix, iy):
+        return -(x[ix] - y[iy]).norm(dim=1)
+
+    fast = candidate_matches(pair_scores, a, b, candidates=3, top_k=top_k, mutual=True)
+    exact = top_k_matches(euclidean, a, b, top_k=top_k, mutual=True)
+    assert len(exact[0]) > 50
+    assert set(zip(fast[0].tolist(), fast[1].tolist())) == set(zip(exact[0].tolist(), exact[1].tolist()))
+    torch.testing.assert_close(fast[2], -(a[fast[0]] - b[fast[1]]).norm(dim=1))
 
 
 @pytest.mark.parametrize("top_k", [1, 3])

@@ -45,6 +45,18 @@ def test_inference_suite_reports_each_lever(tmp_path):
     assert "+ BatchNorm folded" in (tmp_path / "report.md").read_text()
 
 
+@pytest.mark.slow
+def test_matching_suite_compares_candidates_with_exact_matching(tmp_path):
+    res = bench(tmp_path, "suites=[matching]", "matching.scans=[]", "matching.keypoints=600",
+                "matching.exact_size=200", "matching.candidates=[4,200]", "matching.repeats=1")
+    assert res.returncode == 0, res.stderr[-3000:]
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    assert metrics["matching/exact_subset_matches"] > 20
+    assert metrics["matching/candidates200/recovered"] == 1.0  # every pair a candidate: the exact matches
+    assert 0 < metrics["matching/candidates4/recovered"] <= 1.0 and metrics["matching/euclidean_s"] > 0
+    assert "| matcher | keypoints | seconds |" in (tmp_path / "report.md").read_text()
+
+
 def test_models_suite_times_training_in_the_defaults_batches(tmp_path):
     res = bench(tmp_path, "suites=[models]", "models.backbones=[resnet8]", "models.heads=[metric]",
                 "models.batch_size=4", "models.steps=1", "models.embed_batch=8")

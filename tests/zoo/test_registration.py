@@ -12,7 +12,7 @@ from datamodules.scans.scan import Scan
 from datamodules.scans.synthetic.sequence import SyntheticSequence
 from tests.conftest import REPO
 from zoo import Descriptor
-from zoo.evaluation.registration import distant_pairs, register_pair
+from zoo.evaluation.registration import distant_pairs, register_pair, turned
 from zoo.registration.motion import RansacParams
 from zoo.registration.pair import RegistrationParams
 
@@ -42,6 +42,20 @@ def test_a_scan_moved_by_a_known_motion_is_registered(icp, matching):
         assert r.matches == 3 * len(keys_b)
     # exact keypoints and RANSAC's motion ~ the true one: its inliers are true matches (not so in general)
     assert r.inliers <= r.true_matches <= r.matches and r.true_matches >= 0.9 * r.inliers
+
+
+def test_a_turned_scan_keeps_its_world_points_and_a_known_yaw_is_registered():
+    seq = SyntheticSequence("hdl64e", seed=4, frames=1)
+    a = seq[0]
+    b = turned(a, np.deg2rad(130.0))
+    world = lambda s: s.points.astype(np.float64) @ s.pose[:3, :3].T + s.pose[:3, 3]  # noqa: E731
+    np.testing.assert_allclose(world(b), world(a), atol=1e-4)
+    assert np.abs(b.points - a.points).max() > 10  # the sensor frame did turn
+    truth = np.linalg.inv(a.pose) @ b.pose
+    keys = a.points[::300].astype(np.float64)
+    r = register_pair(Descriptor.handcrafted("shot", radius=1.6), a, b, (keys, keys @ truth[:3, :3]), truth,
+                      RansacParams(threshold=0.1), RegistrationParams(icp=False))
+    assert r.success(RegistrationParams()) and r.rre < 0.5
 
 
 def test_bad_values_and_pairs_that_do_not_exist(tmp_path):

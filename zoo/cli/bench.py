@@ -1,5 +1,5 @@
-"""`python -m zoo.bench [suites=[simulator,icp,patches,models,handcrafted,api,inference,tables,cache,realism]]`: the
-project's benchmarks, figures as ratios to a baseline measured in the same run; writes metrics.json and report.md."""
+"""`python -m zoo.bench [suites=[simulator,icp,patches,models,handcrafted,api,matching,inference,tables,cache,
+realism]]`: the project's benchmarks, figures as ratios to a baseline measured in the same run; writes metrics.json and report.md."""
 from __future__ import annotations
 
 import hydra
@@ -8,11 +8,12 @@ from omegaconf import DictConfig
 
 from datamodules.configs import CONFIG_DIR
 from datamodules.params import check_choices
-from zoo.benchmarks import api, cache, handcrafted, icp, inference, models, patches, realism, simulator, tables
+from zoo.benchmarks import (api, cache, handcrafted, icp, inference, matching, models, patches, realism, simulator,
+                            tables)
 from zoo.cli.app import clean_errors, machine, write_outputs
 
 SUITES = {"simulator": simulator.run, "icp": icp.run, "patches": patches.run, "models": models.run,
-          "handcrafted": handcrafted.run, "api": api.run, "inference": inference.run,
+          "handcrafted": handcrafted.run, "api": api.run, "matching": matching.run, "inference": inference.run,
           "tables": tables.run, "cache": cache.run, "realism": realism.run}
 
 

@@ -2,7 +2,9 @@
 on the same scan pairs and keypoints (see `zoo.evaluation.registration`).
 
 Pairs: in each test sequence of the data config (a folder: all its frames), each frame with the first
-later frame at least `registration.min_distance` away; scan b of a pair is matched onto scan a. Writes
+later frame at least `registration.min_distance` away; scan b of a pair is matched onto scan a. With
+`yaw=true`, scan b is first turned by a random yaw about its sensor's z axis (seeded by `seed`), as a
+sensor mounted at another heading would have seen it. Writes
 `metrics.json` (`register/<method>/recall`, `rte_cm`, `rre_deg` over the registered pairs,
 `seconds_per_pair`, and per pair on average `matches`, `true_matches`, `inliers`), `report.md` and
 `results.csv` (a row per method and pair).
@@ -24,7 +26,7 @@ from datamodules.params import config_params
 from zoo.cli.app import clean_errors, write_outputs
 from zoo.evaluation.data import evaluation_data
 from zoo.evaluation.methods import checkpoint_note, descriptors
-from zoo.evaluation.registration import PairResult, distant_pairs, register_pair
+from zoo.evaluation.registration import PairResult, distant_pairs, register_pair, turned
 from zoo.registration.motion import RansacParams
 from zoo.registration.pair import RegistrationParams
 
@@ -36,15 +38,19 @@ def main(cfg: DictConfig) -> None:
     params = config_params(RegistrationParams, cfg.registration, "registration")
     ransac_params = config_params(RansacParams, cfg.ransac, "ransac")
     compared, files = descriptors(cfg.ckpts, cfg.handcrafted, cfg.radius)
-    key_params = KeypointParams(radius=cfg.keypoint_radius, min_points=dm.keypoints.min_points)
+    key_params = KeypointParams(radius=cfg.keypoint_radius, min_points=dm.keypoints.min_points,
+                                min_height=cfg.min_height)
     pairs = [(seq, i, j) for seq in dm.build("test") for i, j in distant_pairs(seq.poses, params.min_distance)]
     pairs = pairs[: cfg.max_pairs] if cfg.max_pairs else pairs
     if not pairs:
         raise DataError(f"registration.min_distance={params.min_distance}: no two frames of the test sequences "
                         "are that far apart; use longer sequences (data.source.frames=) or a smaller distance")
     results: dict[str, list[PairResult]] = {name: [] for name in compared}
+    rng = np.random.default_rng(cfg.seed)
     for seq, i, j in tqdm(pairs, desc="register", unit="pair"):
         a, b = seq[i], seq[j]
+        if cfg.yaw:
+            b = turned(b, rng.uniform(-np.pi, np.pi))
         keys = tuple(sample_keypoints(s.points, s.intensity, dm.patch, key_params) for s in (a, b))
         truth = np.linalg.inv(a.pose) @ b.pose  # b's sensor frame -> a's
         for name, d in compared.items():

@@ -26,7 +26,7 @@ from datamodules.errors import DataError
 from datamodules.keypoints import KeypointParams, sample_keypoints
 from datamodules.patches import PatchParams
 from datamodules.scans.scan import Scan, make_scan
-from zoo.descriptors.matching import Pairwise, top_k_matches
+from zoo.descriptors.matching import CANDIDATES, Pairwise, candidate_matches, top_k_matches
 from zoo.descriptors.pretrained import DEFAULT, PREFIX, ModelCard, cards
 
 ScanLike = Scan | o3d.t.geometry.PointCloud | tuple[np.ndarray, np.ndarray]
@@ -115,6 +115,8 @@ class Descriptor(ABC):
     sampling_patch: PatchParams      # ... and the cube its `min_points` are counted in
     patch: PatchParams | None = None  # the patch definition of a learned descriptor
     match_block: int = 1024          # rows of each side per block of all-pairs scores in `match`
+    exact_matching: bool = True      # whether `match` scores all pairs by default (else candidates only)
+    candidates: int = CANDIDATES     # nearest descriptors of the other side each one's candidates are
 
     kinds: ClassVar[dict[str, type[Descriptor]]] = {}  # subclasses by kind (`class X(Descriptor, kind=...)`)
 
@@ -182,9 +184,12 @@ class Descriptor(ABC):
             return torch.cat([self._score(a, b).float() for a, b in zip(da.split(block), db.split(block))]
                              + [torch.zeros(0)]).numpy()
 
-    def match(self, fa: Features, fb: Features, mutual: bool = True, top_k: int = 1) -> Matches:
-        """For each keypoint of `fa`, its `top_k` best keypoints of `fb` (exact, over all pairs);
-        `mutual` keeps a pair only if each side is among the other's `top_k` best."""
+    def match(self, fa: Features, fb: Features, mutual: bool = True, top_k: int = 1, exact: bool | None = None
+              ) -> Matches:
+        """For each keypoint of `fa`, its `top_k` best keypoints of `fb`; `mutual` keeps a pair only if each
+        side is among the other's `top_k` best. `exact`: over all pairs, or (False) over each descriptor's
+        `candidates` nearest of the other side, scored by this descriptor (`zoo.descriptors.matching`);
+        None: `exact_matching`, all pairs for Euclidean descriptors, candidates for a learned metric."""
         for f in (fa, fb):
             if not isinstance(f, Features) or f.method != self.identity:
                 got = f.method if isinstance(f, Features) else type(f).__name__
@@ -194,7 +199,10 @@ class Descriptor(ABC):
             raise DataError(f"match: top_k={top_k}; must be >= 1")
         a, b = (torch.from_numpy(np.ascontiguousarray(f.descriptors)) for f in (fa, fb))
         with torch.no_grad():
-            ia, ib, scores = top_k_matches(self.pairwise, a, b, top_k, mutual, self.match_block)
+            if self.exact_matching if exact is None else exact:
+                ia, ib, scores = top_k_matches(self.pairwise, a, b, top_k, mutual, self.match_block)
+            else:
+                ia, ib, scores = candidate_matches(self._pair_scores, a, b, self.candidates, top_k, mutual)
         return Matches(ia.numpy(), ib.numpy(), scores.float().numpy())
 
     def sample(self, points: np.ndarray, intensity: np.ndarray) -> np.ndarray:
@@ -209,6 +217,10 @@ class Descriptor(ABC):
     @abstractmethod
     def _score(self, a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
         """(K,) scores of aligned rows."""
+
+    def _pair_scores(self, a: torch.Tensor, b: torch.Tensor, ia: torch.Tensor, ib: torch.Tensor) -> torch.Tensor:
+        """(P,) scores of the pairs (a[ia], b[ib])."""
+        return self._score(a[ia], b[ib])
 
     @property
     @abstractmethod

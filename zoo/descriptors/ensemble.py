@@ -30,6 +30,7 @@ class Ensemble(Descriptor, kind="ensemble"):
         self.size = sum(m.size for m in members)
         self.keypoint_params, self.sampling_patch, self.patch = first.keypoint_params, first.sampling_patch, first.patch
         self.match_block = min(m.match_block for m in members)
+        self.exact_matching = all(m.exact_matching for m in members)
         self.bounds = np.cumsum([0] + [m.size for m in members]).tolist()
 
     def split(self, x: torch.Tensor) -> list[torch.Tensor]:
@@ -41,6 +42,9 @@ class Ensemble(Descriptor, kind="ensemble"):
 
     def _score(self, a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
         return sum(m._score(x, y).float() for m, x, y in zip(self.members, self.split(a), self.split(b)))
+
+    def _pair_scores(self, a: torch.Tensor, b: torch.Tensor, ia: torch.Tensor, ib: torch.Tensor) -> torch.Tensor:
+        return sum(m._pair_scores(x, y, ia, ib).float() for m, x, y in zip(self.members, self.split(a), self.split(b)))
 
     @property
     def pairwise(self) -> Pairwise:

@@ -64,6 +64,7 @@ class LearnedDescriptor(Descriptor, kind="learned"):
         self.name, self.size, self.identity = module.name, module.descriptor_size, identity
         if not module.head.distance_score:
             self.match_block = 64  # 64 x 64 pairs through the head at a time: fastest on a 2-core CPU (zoo.bench api)
+            self.exact_matching = False  # all pairs through the metric are minutes for two whole scans
 
     @classmethod
     def from_checkpoint(cls, path: str | Path, device: str | None = None, **kwargs) -> LearnedDescriptor:
@@ -100,6 +101,11 @@ class LearnedDescriptor(Descriptor, kind="learned"):
 
     def _score(self, a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
         return self.module.head.score(a.to(self.device), b.to(self.device)).cpu()
+
+    def _pair_scores(self, a: torch.Tensor, b: torch.Tensor, ia: torch.Tensor, ib: torch.Tensor) -> torch.Tensor:
+        with self.autocast():
+            device = self.device
+            return self.module.head.pair_scores(a.to(device), b.to(device), ia.to(device), ib.to(device)).float().cpu()
 
     @property
     def pairwise(self) -> Pairwise:

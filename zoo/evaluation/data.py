@@ -27,14 +27,15 @@ def evaluation_data(cfg: DictConfig) -> PatchPairDataModule:
 
 def check_patch(d: LearnedDescriptor, dm: PatchPairDataModule, path: Path, cached: bool = False) -> None:
     """The data config must select the keypoints the checkpoint was trained on, with its patch definition
-    but for `scales` (the checkpoint cuts its own patches); `cached` (the data's cached patches are fed to
-    the checkpoint): the scales too."""
+    but for `scales` and `frame` (the checkpoint cuts its own patches; the frame only turns the cube its
+    points are counted in, so models of every frame are scored on one set of pairs); `cached` (the data's
+    cached patches are fed to the checkpoint): those too."""
     def text(value) -> str:  # as written on the command line
         return f"[{','.join(f'{v:g}' for v in value)}]" if isinstance(value, tuple) else str(value)
 
     mine, theirs = asdict(dm.patch), asdict(d.patch)
     for key, value in mine.items():
-        if theirs[key] != value and (cached or key != "scales"):
+        if theirs[key] != value and (cached or key not in ("scales", "frame")):
             trained = text(theirs[key])
             raise DataError(f"data.patch.{key}={text(value)}, but {path} was trained with {key}={trained}; "
                             f"evaluate it with data.patch.{key}={trained}")

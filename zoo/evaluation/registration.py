@@ -4,7 +4,7 @@ registered as `zoo.registration.pair.register` does; a pair is registered when R
 `max_rre`."""
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -23,6 +23,16 @@ def distant_pairs(poses: np.ndarray, min_distance: float) -> list[tuple[int, int
         if len(far):
             pairs.append((i, i + 1 + int(far[0])))
     return pairs
+
+
+def turned(scan: Scan, yaw: float) -> Scan:
+    """The scan turned by `yaw` (rad) about its sensor's z axis, as a sensor mounted at another heading
+    would record it (its pose turned back, so its world points stay where they were)."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    turn = np.eye(4)
+    turn[:2, :2] = [[c, -s], [s, c]]
+    points = (scan.points.astype(np.float64) @ turn[:3, :3].T).astype(scan.points.dtype)
+    return replace(scan, points=points, pose=scan.pose @ np.linalg.inv(turn))
 
 
 @dataclass(frozen=True)

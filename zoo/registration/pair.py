@@ -27,6 +27,7 @@ class RegistrationParams:
     icp_distance: float = 1.0    # ICP correspondence distance (m); also the distance of the fitness
     max_rte: float = 2.0         # success: translation error below (m) ...
     max_rre: float = 5.0         # ... and rotation error below (deg)
+    exact: bool | None = None    # match over all pairs (True), over candidates (False); None: the descriptor's way
 
     def __post_init__(self) -> None:
         for key in ("min_distance", "icp_voxel", "icp_distance"):
@@ -114,7 +115,7 @@ def register(d: Descriptor, a: Scan, b: Scan, keys: tuple[np.ndarray, np.ndarray
     fb = d.describe(b, None if keys is None else keys[1])
     timings["describe"] = time.perf_counter() - start
     start = time.perf_counter()
-    m = d.match(fb, fa, mutual=params.mutual, top_k=params.top_k)
+    m = d.match(fb, fa, mutual=params.mutual, top_k=params.top_k, exact=params.exact)
     timings["match"] = time.perf_counter() - start
     start = time.perf_counter()
     coarse, inliers = ransac(fb.keypoints[m.a], fa.keypoints[m.b], ransac_params)

@@ -36,6 +36,10 @@ class Head(nn.Module):
         """(len(a), len(b)) scores of all pairs, equal to `score` of each pair."""
         raise NotImplementedError
 
+    def pair_scores(self, a: torch.Tensor, b: torch.Tensor, ia: torch.Tensor, ib: torch.Tensor) -> torch.Tensor:
+        """(P,) scores of the pairs (a[ia], b[ib]), equal to `score` of each pair."""
+        return self.score(a[ia], b[ib])
+
     def loss(self, a: torch.Tensor, b: torch.Tensor, labels: torch.Tensor) -> torch.Tensor:
         """Scalar training loss of descriptor pairs with labels 1 (match) / 0."""
         raise NotImplementedError

@@ -38,12 +38,26 @@ class MetricHead(Head):
         logits = self.logits(a, b)
         return logits[:, 1] - logits[:, 0]
 
-    def pairwise(self, a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
-        first, rest = self.classifier[0], self.classifier[1:]
+    def _projections(self, a: torch.Tensor, b: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """The first layer's share of each side: W_a a + c and W_b b."""
+        first = self.classifier[0]
         w_a, w_b = first.weight[:, : self.descriptor_size], first.weight[:, self.descriptor_size:]
-        hidden = (F.linear(a, w_a, first.bias)[:, None] + F.linear(b, w_b)[None]).relu_().flatten(0, 1)
-        logits = rest[1:](hidden)  # rest[0] is the ReLU, applied in place
-        return (logits[:, 1] - logits[:, 0]).view(len(a), len(b))
+        return F.linear(a, w_a, first.bias), F.linear(b, w_b)
+
+    def _rest(self, hidden: torch.Tensor) -> torch.Tensor:
+        """Logit differences from the first layer's pre-activations (ReLU applied in place)."""
+        logits = self.classifier[2:](hidden.relu_())
+        return logits[:, 1] - logits[:, 0]
+
+    def pairwise(self, a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+        pa, pb = self._projections(a, b)
+        return self._rest((pa[:, None] + pb[None]).flatten(0, 1)).view(len(a), len(b))
+
+    def pair_scores(self, a: torch.Tensor, b: torch.Tensor, ia: torch.Tensor, ib: torch.Tensor,
+                    block: int = 16384) -> torch.Tensor:
+        pa, pb = self._projections(a, b)  # each side once; the pairs in blocks, bounding the hidden layer's memory
+        return torch.cat([self._rest(pa[i] + pb[j]) for i, j in zip(ia.split(block), ib.split(block))]
+                         + [pa.new_zeros(0)])
 
     def loss(self, a: torch.Tensor, b: torch.Tensor, labels: torch.Tensor) -> torch.Tensor:
         return F.cross_entropy(self.logits(a, b), labels.long())

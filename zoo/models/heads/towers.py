@@ -57,5 +57,8 @@ class TowersHead(Head):
     def pairwise(self, a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
         return self._summed("pairwise", a, b)
 
+    def pair_scores(self, a: torch.Tensor, b: torch.Tensor, ia: torch.Tensor, ib: torch.Tensor) -> torch.Tensor:
+        return self._summed("pair_scores", a, b, ia, ib)
+
     def loss(self, a: torch.Tensor, b: torch.Tensor, labels: torch.Tensor) -> torch.Tensor:
         return self._summed("loss", a, b, labels)

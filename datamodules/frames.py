@@ -1,0 +1,62 @@
+"""Patch orientations: the horizontal depth axis of each keypoint's patch (up is always the sensor's z).
+
+- `view`: the bearing from the sensor to the keypoint. Turning the scan about the sensor's z axis leaves
+  patches unchanged, but the same surface seen from another sensor position is seen along another bearing,
+  so its patch turns with it.
+- `sensor`: the sensor's x axis; patches turn with the sensor's heading.
+- `surface`: the local surface's own horizontal direction, so the patch depends neither on the bearing nor
+  on the heading: minus the mean horizontal component of the surface normals within half a cube of the
+  keypoint, normals pointing to the side the sensor sees. Every sensor that sees a wall sees the same side
+  of it, so the sign is the same from every viewpoint; walls, facades, car sides, fences and kerbs get a
+  frame of their own. Where that mean is short (under `MIN_COHERENCE` of a unit normal: flat ground,
+  whose normals are vertical; tree crowns and clutter, whose normals cancel) the frame is undefined and
+  the keypoint falls back to `view`. Normals (Open3D, oriented towards the sensor) are estimated on the
+  scan thinned to voxels of `cube_size / 8` (`NORMAL_VOXEL`), so every part of the scan weighs by its area,
+  not by how densely the sensor sampled it, and normals average over the sensor's ring spacing.
+  Simulated HDL-64E, surfaces seen from sensor positions 15.5 m apart: the frames of the defined keypoints
+  (about 60 %) agree within 10 degrees for 73-84 %, median 1-3 degrees (the view frame's median: 31).
+"""
+from __future__ import annotations
+
+import numpy as np
+import open3d as o3d
+
+FRAMES = ("view", "sensor", "surface")
+MIN_COHERENCE = 0.5  # mean horizontal normal length below which the surface frame is undefined
+NORMAL_VOXEL = 1 / 8  # of the cube edge: the thinning before normals are estimated
+NEIGHBOURS = 64  # normals averaged per keypoint (the nearest within half a cube)
+
+
+def view_directions(keypoints: np.ndarray) -> np.ndarray:
+    """(K, 2) unit horizontal bearings from the sensor to the keypoints (x where a keypoint is on the z axis)."""
+    xy = np.asarray(keypoints, np.float64)[:, :2]
+    norm = np.linalg.norm(xy, axis=1, keepdims=True)
+    return np.where(norm > 1e-9, xy / np.maximum(norm, 1e-9), np.array([1.0, 0.0]))
+
+
+def surface_normals(points: np.ndarray, voxel: float) -> tuple[np.ndarray, np.ndarray]:
+    """Points of the scan thinned to `voxel` and their unit normals, oriented towards the sensor (origin)."""
+    cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(np.asarray(points, np.float64)))
+    cloud = cloud.voxel_down_sample(voxel)
+    cloud.estimate_normals(o3d.geometry.KDTreeSearchParamHybrid(radius=3 * voxel, max_nn=30))
+    cloud.orient_normals_towards_camera_location(np.zeros(3))
+    return np.asarray(cloud.points), np.asarray(cloud.normals)
+
+
+def surface_directions(points: np.ndarray, normals: np.ndarray, keypoints: np.ndarray, radius: float
+                       ) -> tuple[np.ndarray, np.ndarray]:
+    """(K, 2) unit depth directions of the surface frame and (K,) whether each is defined (else the view
+    bearing stands in), from `points` with `normals` (`surface_normals`) within `radius` of each keypoint."""
+    keypoints = np.asarray(keypoints, np.float64).reshape(-1, 3)
+    directions, defined = view_directions(keypoints), np.zeros(len(keypoints), bool)
+    if len(points) == 0 or len(keypoints) == 0:
+        return directions, defined
+    nns = o3d.core.nns.NearestNeighborSearch(o3d.core.Tensor(np.ascontiguousarray(points, np.float64)))
+    nns.hybrid_index(radius)
+    index, _, count = nns.hybrid_search(o3d.core.Tensor(keypoints), radius, NEIGHBOURS)
+    index, count = index.numpy(), count.numpy()
+    horizontal = np.where((index >= 0)[..., None], normals[np.maximum(index, 0), :2], 0.0).sum(axis=1)
+    length = np.linalg.norm(horizontal, axis=1)
+    defined = length >= MIN_COHERENCE * np.maximum(count, 1)
+    directions[defined] = -horizontal[defined] / length[defined, None]  # looking into the surface
+    return directions, defined
