@@ -17,7 +17,7 @@ registration:
   min_distance: 10.0   # m between the sensor positions of a pair
   mutual: true         # keep a match only if each side is among the other's top_k best
   top_k: 1             # matches per source keypoint
-  exact: null          # true: all pairs through a learned metric (minutes a pair); false: candidates; null: the model's way
+  exact: null          # true: all pairs through a learned metric (minutes a pair); false: candidates; null: as the model
   icp: true            # refine RANSAC's motion with point-to-plane ICP
   icp_voxel: 0.3
   icp_distance: 1.0

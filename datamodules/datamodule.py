@@ -44,13 +44,10 @@ from datamodules.workers import check_nice, loader
 _NEUTRAL = {"deskew": False, "motion_distortion": False}
 
 
-def _patch_key(patch: PatchParams) -> dict:
-    """The patch definition in the cache key; a single scale leaves `scales` out, so caches written
-    before patches had scales stay valid."""
-    key = asdict(patch)
-    if patch.scales == (1.0,):
-        del key["scales"]
-    return key
+def _key(params, defaults: dict) -> dict:
+    """`params` (a dataclass) for the cache key, leaving out the fields at the given values: fields added
+    later keep the caches written before them valid while they keep their defaults."""
+    return {k: v for k, v in asdict(params).items() if k not in defaults or defaults[k] != v}
 
 
 class PatchPairDataModule(L.LightningDataModule):
@@ -69,8 +66,8 @@ class PatchPairDataModule(L.LightningDataModule):
         `augment`: training-time augmentation (`datamodules.augment`, not part of the cache);
         `negatives`: where the training batches' negative pairs come from, `in_batch` or `sampled`
         (`TrainPairs`; not part of the cache either); `neighbours`, `neighbour_radius`: in-batch batches
-        drawn around places (`datamodules.batching.PlaceBatches`; 0: random batches); `worker_nice`: how much lower the loader workers'
-        scheduling priority is than training's (`datamodules.workers`; 0: the same);
+        drawn around places (`datamodules.batching.PlaceBatches`; 0: random batches); `worker_nice`: how
+        much lower the loader workers' scheduling priority is than training's (`datamodules.workers`; 0: the same);
         `info`: descriptive keys of the data config (root, poses, layout), kept for reports."""
         super().__init__()
         self.source, self.sequence_arg, self.name, self.info = source, sequence_arg, name, info
@@ -116,8 +113,9 @@ class PatchPairDataModule(L.LightningDataModule):
         return {"extraction": EXTRACTION_VERSION, "source": f"{target.__module__}.{target.__qualname__}",
                 "source_kwargs": kwargs,
                 "sequence_arg": self.sequence_arg, "sequences": self.sequences,
-                "keypoints": asdict(self.keypoints), "tracks": asdict(self.tracks),
-                "patch": _patch_key(self.patch), "pairs": asdict(self.pairs), "storage": self.storage}
+                "keypoints": _key(self.keypoints, {"min_height": 0.0}),
+                "tracks": _key(self.tracks, {"min_baseline": (0.0,)}), "patch": _key(self.patch, {"scales": (1.0,)}),
+                "pairs": _key(self.pairs, {"negative_max_distance": None}), "storage": self.storage}
 
     @property
     def cache_dir(self) -> Path:
@@ -201,10 +199,13 @@ class PatchPairDataModule(L.LightningDataModule):
                             f"than data.batch_size={self.batch_size}: give more sequences or a smaller batch")
         if not self.neighbours:
             return self._loader("train", shuffle=True)
+        if self._distributed():
+            raise DataError(f"data.neighbours={self.neighbours}: place batches are drawn in one process; train "
+                            "with one device (trainer=cpu or trainer=gpu) or set data.neighbours=0")
         dataset = self._dataset("train")
         places = dataset.store.places(dataset.positives[:, 0])
-        batches = PlaceBatches(places[:, 2:] / 1000.0, places[:, 0], self.batch_size, self.neighbours,
-                               self.neighbour_radius, self.pairs.seed)
+        batches = PlaceBatches(places[:, 2:] / 1000.0, places[:, 0], places[:, 1], self.batch_size, self.neighbours,
+                               self.neighbour_radius, self.pairs.negative_min_distance, self.pairs.seed)
         return loader(dataset, self.num_workers, self.worker_nice, batch_sampler=batches)
 
     def val_dataloader(self) -> DataLoader:

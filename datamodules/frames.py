@@ -9,12 +9,12 @@
   keypoint, normals pointing to the side the sensor sees. Every sensor that sees a wall sees the same side
   of it, so the sign is the same from every viewpoint; walls, facades, car sides, fences and kerbs get a
   frame of their own. Where that mean is short (under `MIN_COHERENCE` of a unit normal: flat ground,
-  whose normals are vertical; tree crowns and clutter, whose normals cancel) the frame is undefined and
-  the keypoint falls back to `view`. Normals (Open3D, oriented towards the sensor) are estimated on the
-  scan thinned to voxels of `cube_size / 8` (`NORMAL_VOXEL`), so every part of the scan weighs by its area,
-  not by how densely the sensor sampled it, and normals average over the sensor's ring spacing.
-  Simulated HDL-64E, surfaces seen from sensor positions 15.5 m apart: the frames of the defined keypoints
-  (about 60 %) agree within 10 degrees for 73-84 %, median 1-3 degrees (the view frame's median: 31).
+  whose normals are vertical; tree crowns and clutter, whose normals cancel) or rests on fewer than
+  `MIN_NORMALS` normals, the frame is undefined and the keypoint falls back to `view`. Normals (Open3D,
+  oriented towards the sensor) are estimated on the scan thinned to voxels of `cube_size / 8`
+  (`NORMAL_VOXEL`), so every part of the scan weighs by its area, not by how densely the sensor sampled
+  it, and normals average over the sensor's ring spacing. How well frames agree across viewpoints:
+  docs/results.md, "Wide baselines and the patch frame".
 """
 from __future__ import annotations
 
@@ -24,6 +24,7 @@ import open3d as o3d
 FRAMES = ("view", "sensor", "surface")
 MIN_COHERENCE = 0.5  # mean horizontal normal length below which the surface frame is undefined
 NORMAL_VOXEL = 1 / 8  # of the cube edge: the thinning before normals are estimated
+MIN_NORMALS = 5  # fewer normals near a keypoint leave its surface frame undefined
 NEIGHBOURS = 64  # normals averaged per keypoint (the nearest within half a cube)
 
 
@@ -57,6 +58,6 @@ def surface_directions(points: np.ndarray, normals: np.ndarray, keypoints: np.nd
     index, count = index.numpy(), count.numpy()
     horizontal = np.where((index >= 0)[..., None], normals[np.maximum(index, 0), :2], 0.0).sum(axis=1)
     length = np.linalg.norm(horizontal, axis=1)
-    defined = length >= MIN_COHERENCE * np.maximum(count, 1)
+    defined = (length >= MIN_COHERENCE * np.maximum(count, 1)) & (count >= MIN_NORMALS)
     directions[defined] = -horizontal[defined] / length[defined, None]  # looking into the surface
     return directions, defined

@@ -1,8 +1,8 @@
 """Keypoints by uniform sampling, as `pcl::UniformSampling`: a voxel grid whose leaf is the sampling
 radius, keeping in each occupied voxel the point nearest the voxel centre. Keypoints whose patch cube
 holds fewer than `min_points` scan points are dropped (as in the authors' code), and with `min_height` > 0
-those less than that high above the ground (the lowest return within `GROUND_REACH` horizontally, so
-sloping streets keep their kerbs and the ground its own height)."""
+those less than that high above the ground (the lowest return within 2-3 m horizontally, so sloping
+streets keep their kerbs and the ground its own height)."""
 from __future__ import annotations
 
 from collections.abc import Mapping
@@ -56,8 +56,8 @@ def uniform_sample(points: np.ndarray, radius: float) -> np.ndarray:
 
 
 def height_above_ground(points: np.ndarray, queries: np.ndarray) -> np.ndarray:
-    """(Q,) height of each query above the lowest of `points` within about `GROUND_REACH` horizontally (the
-    lowest of the `GROUND_REACH`-sized grid cells around it)."""
+    """(Q,) height of each query above the lowest of `points` in the 5 x 5 grid cells of `GROUND_REACH` / 2
+    around it (2 to 3 m horizontally)."""
     cell = GROUND_REACH / 2
     own = np.floor(points[:, :2] / cell).astype(np.int64)
     keys, inverse = np.unique(own, axis=0, return_inverse=True)

@@ -87,13 +87,26 @@ def near_candidates(world: np.ndarray, group: np.ndarray, radius: float, count: 
     return index, dist
 
 
-def pick_valid(candidates: np.ndarray, rows: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-    """For each of `rows` (each with at least one valid entry), one of its valid (>= 0) `candidates` entries,
-    uniformly."""
-    options = (candidates[rows] >= 0).sum(1)
-    pick = (rng.random(len(rows)) * options).astype(np.int64)
-    ordered = np.sort(np.where(candidates[rows] >= 0, candidates[rows], np.iinfo(np.int64).max), axis=1)
-    return ordered[np.arange(len(rows)), pick]
+def in_band(index: np.ndarray, dist: np.ndarray, track: np.ndarray, min_distance: float) -> np.ndarray:
+    """`near_candidates`' entries that are other places: another track at least `min_distance` away (else -1)."""
+    other = (index >= 0) & (dist >= min_distance) & (track[np.maximum(index, 0)] != track[:, None])
+    return np.where(other, index, -1)
+
+
+def valid_first(candidates: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Each row's valid (>= 0) `candidates` entries moved to its front, and how many each row has."""
+    valid = candidates >= 0
+    order = np.argsort(~valid, axis=1, kind="stable")
+    return np.take_along_axis(candidates, order, 1), valid.sum(1)
+
+
+def pick_valid(compact: np.ndarray, counts: np.ndarray, rows: np.ndarray, rng: np.random.Generator,
+               k: int = 1) -> np.ndarray:
+    """For each of `rows` (each with at least k valid entries; `valid_first`'s `compact`, `counts`), k of its
+    valid entries drawn uniformly without replacement: (len(rows), k)."""
+    keys = rng.random((len(rows), compact.shape[1]))
+    keys[np.arange(compact.shape[1])[None] >= counts[rows][:, None]] = np.inf  # invalid entries sort last
+    return np.take_along_axis(compact[rows], np.argsort(keys, axis=1)[:, :k], 1)
 
 
 def near_misses(track: np.ndarray, world: np.ndarray, group: np.ndarray, count: int, min_distance: float,
@@ -101,14 +114,13 @@ def near_misses(track: np.ndarray, world: np.ndarray, group: np.ndarray, count: 
     """(count, 2) pairs of observations of different tracks in one sequence, `min_distance` to `max_distance`
     apart in the world: each anchor (drawn uniformly) with one of its partners in that band (uniformly among
     its `NEAR_CANDIDATES` nearest observations); anchors without one are not drawn."""
-    index, dist = near_candidates(world, group, max_distance)
-    band = np.where((index >= 0) & (dist >= min_distance) & (track[np.maximum(index, 0)] != track[:, None]), index, -1)
-    anchors = np.flatnonzero((band >= 0).any(1))
+    compact, counts = valid_first(in_band(*near_candidates(world, group, max_distance), track, min_distance))
+    anchors = np.flatnonzero(counts)
     if not len(anchors):
         raise DataError(f"no two observations of a sequence lie data.pairs.negative_min_distance={min_distance} to "
                         f"negative_max_distance={max_distance} m apart: widen the band or use more data")
     anchors = rng.choice(anchors, count)
-    return np.stack([anchors, pick_valid(band, anchors, rng)], 1)
+    return np.stack([anchors, pick_valid(compact, counts, anchors, rng)[:, 0]], 1)
 
 
 def evaluation_pairs(positives: np.ndarray, track: np.ndarray, world: np.ndarray, group: np.ndarray,

@@ -58,6 +58,8 @@ class TrackParams:
             baselines = (float(value),) if isinstance(value, (int, float)) else tuple(float(b) for b in value)
         except (TypeError, ValueError):
             baselines = ()
+        if isinstance(value, str):  # not its characters
+            baselines = ()
         if not baselines or not all(b >= 0 for b in baselines):
             raise DataError(f"data.tracks.min_baseline={value}: give one or more distances >= 0 (m; 0 = "
                             "consecutive frames)")
@@ -79,7 +81,8 @@ class TrackParams:
         """The windows of frames at least `baseline` apart (0: consecutive frames)."""
         length = len(poses)
         if baseline == 0:
-            return [list(range(start, start + self.frames)) for start in range(0, length - self.frames + 1, self.stride)]
+            starts = range(0, length - self.frames + 1, self.stride)
+            return [list(range(start, start + self.frames)) for start in starts]
         position = poses[:, :3, 3]
         windows = []
         for start in range(0, length, self.stride):

@@ -36,4 +36,4 @@ def test_the_installed_wheel_trains_evaluates_and_describes(tmp_path):
               ".descriptors.shape[1])")
     assert out.strip() == "256"
     out = run("-c", "from zoo import Descriptor; d = Descriptor.pretrained(); print(d.identity, d.size)")
-    assert "@pretrained:default:" in out  # the shipped weights travel inside the wheel
+    assert "@pretrained:wide:" in out  # the shipped weights travel inside the wheel

@@ -23,7 +23,7 @@ tracks:
   radius: 0.2          # nearest-point gate (m) of training tracks; any two observations agree within it
   eval_radius: 0.1     # the gate of validation and test tracks: labels 99.5 % right (tracks.py)
   stride: 5            # a new tracking window every `stride` frames
-  min_baseline: [0.0]  # m between the sensor positions of a window's frames, windows of each; 0: consecutive (the paper)
+  min_baseline: [0.0]  # m between the sensors of a window's frames, windows for each; 0: consecutive (the paper)
 patch:
   cube_size: 1.6       # edge of the cube (m), the paper's neighbourhood radius
   resolution: 64

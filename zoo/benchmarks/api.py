@@ -43,13 +43,13 @@ def run(cfg: DictConfig, data: DictConfig) -> tuple[dict[str, float], str]:
     n = cfg.match_size
     fa = Features(keys[:n], descriptors[:n], d.identity)
     fb = Features(keys[-n:], descriptors[-n:], d.identity)
-    d.match(Features(fa.keypoints[:8], fa.descriptors[:8], d.identity), fb)
-    fast_s, fast = timed(lambda: d.match(fa, fb, mutual=False))
+    d.match(Features(fa.keypoints[:8], fa.descriptors[:8], d.identity), fb, exact=True)
+    fast_s, fast = timed(lambda: d.match(fa, fb, mutual=False, exact=True))
     a, b = torch.from_numpy(fa.descriptors), torch.from_numpy(fb.descriptors)
     naive_s, naive = timed(lambda: naive_top1(d, a, b))
     same = float((naive.numpy() == fast.b).mean())
     exact = LearnedDescriptor(d.module, d.identity, precision="fp32")  # the same weights in fp32
-    same_fp32 = float((naive_top1(exact, a, b).numpy() == exact.match(fa, fb, mutual=False).b).mean())
+    same_fp32 = float((naive_top1(exact, a, b).numpy() == exact.match(fa, fb, mutual=False, exact=True).b).mean())
     others = {}
     for name, other in (("hinge", untrained(cfg.backbone, "hinge")), ("FPFH", Descriptor.handcrafted("fpfh"))):
         g = other.describe((points, intensity), np.r_[fa.keypoints, fb.keypoints])

@@ -62,7 +62,8 @@ def run(cfg: DictConfig, data: DictConfig) -> tuple[dict[str, float], str]:
                     f"{len(e_m)} | |")
         metrics["matching/euclidean_s"] = e_s
     report = (f"## Matching two whole scans ({what}; `{cfg.ckpt}`, precision {d.precision})\n\n"
-              "| matcher | keypoints | seconds | mutual matches | exact matches recovered (%) |\n|---|---|---|---|---|\n"
+              "| matcher | keypoints | seconds | mutual matches | exact matches recovered (%) |\n"
+              "|---|---|---|---|---|\n"
               + "\n".join(rows) + f"\n\nRecovered: of the exact matcher's mutual matches among the first {len(sa)} "
               f"keypoints of each scan, the share the candidate matcher finds on the same keypoints.\n")
     return metrics, report

@@ -114,8 +114,8 @@ class Methods:
         for d in [*self.learned.values(), *(Descriptor.handcrafted(n) for n in self.handcrafted)]:
             fa, fb = (Features(k, rng.standard_normal((len(k), d.size)).astype(np.float32), d.identity)
                       for k in (keys_a, keys_b))
-            out[d.name] = self.timer(lambda k: d.match(Features(fa.keypoints[:k], fa.descriptors[:k], d.identity), fb),
-                                     len(fa))
+            out[d.name] = self.timer(lambda k: d.match(Features(fa.keypoints[:k], fa.descriptors[:k], d.identity), fb,
+                                                       exact=True), len(fa))
         return out
 
 

@@ -44,15 +44,16 @@ def clean_errors(task: Callable) -> Callable:
     return wrapper
 
 
-def write_outputs(run_dir: str | Path, metrics: dict[str, float], report: str) -> None:
+def write_outputs(run_dir: str | Path, metrics: dict[str, float], report: str, origin: dict | None = None) -> None:
     """The output contract: `metrics.json` (flat name -> number; null where a value could not be computed),
-    `report.md` and `provenance.json` (`provenance()`); the report is printed."""
+    `report.md` and `provenance.json` (`origin`, taken when the run started; None: `provenance()` now); the
+    report is printed."""
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     finite = {k: v if not isinstance(v, float) or math.isfinite(v) else None for k, v in metrics.items()}
     (run_dir / "metrics.json").write_text(json.dumps(finite, indent=2, allow_nan=False) + "\n")
     (run_dir / "report.md").write_text(report)
-    (run_dir / "provenance.json").write_text(json.dumps(provenance(), indent=2) + "\n")
+    (run_dir / "provenance.json").write_text(json.dumps(origin or provenance(), indent=2) + "\n")
     print(report)
 
 

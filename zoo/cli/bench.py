@@ -1,5 +1,6 @@
 """`python -m zoo.bench [suites=[simulator,icp,patches,models,handcrafted,api,matching,inference,tables,cache,
-realism]]`: the project's benchmarks, figures as ratios to a baseline measured in the same run; writes metrics.json and report.md."""
+realism]]`: the project's benchmarks, figures as ratios to a baseline measured in the same run; writes
+metrics.json and report.md."""
 from __future__ import annotations
 
 import hydra

@@ -22,7 +22,7 @@ from datamodules.datamodule import PatchPairDataModule
 from datamodules.errors import DataError
 from datamodules.mix import MixDataModule
 from zoo.cli.allocator import keep_freed_memory
-from zoo.cli.app import clean_errors, write_outputs
+from zoo.cli.app import clean_errors, provenance, write_outputs
 from zoo.models.checkpoints import check_resume
 from zoo.models.module import DescriptorModule
 from zoo.plots import roc_figure
@@ -57,6 +57,7 @@ def _divisor(steps: int, near: int) -> int:
 def train(cfg: DictConfig) -> dict[str, float]:
     """Fit and test as configured; returns the metrics written to metrics.json."""
     check_schedule(cfg.trainer)
+    origin = provenance()  # the code and checkout as the run starts, not as it ends
     L.seed_everything(cfg.seed, workers=True)
     run_dir = Path(cfg.paths.output_dir)
     dm: PatchPairDataModule | MixDataModule = instantiate(cfg.data)
@@ -86,7 +87,7 @@ def train(cfg: DictConfig) -> dict[str, float]:
             name = module.name
             roc_figure({name: module.test_curve}, {name: metrics["test/fpr95"]}).savefig(run_dir / "roc.png", dpi=100)
     if trainer.is_global_zero:
-        write_outputs(run_dir, metrics, report(cfg, dm, metrics))
+        write_outputs(run_dir, metrics, report(cfg, dm, metrics), origin)
     return metrics
 
 

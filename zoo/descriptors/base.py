@@ -197,6 +197,9 @@ class Descriptor(ABC):
                                 "describe both scans with the descriptor that matches them")
         if top_k < 1:
             raise DataError(f"match: top_k={top_k}; must be >= 1")
+        if not isinstance(self.candidates, int) or self.candidates < top_k:
+            raise DataError(f"match: candidates={self.candidates}; give each descriptor at least top_k={top_k} "
+                            "candidates")
         a, b = (torch.from_numpy(np.ascontiguousarray(f.descriptors)) for f in (fa, fb))
         with torch.no_grad():
             if self.exact_matching if exact is None else exact:

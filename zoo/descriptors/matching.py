@@ -82,12 +82,14 @@ def principal_components(a: torch.Tensor, b: torch.Tensor, dims: int = CANDIDATE
                          ) -> tuple[torch.Tensor, torch.Tensor]:
     """Both sets projected on the `dims` principal axes of their union (centred): Euclidean distances of
     the projections approximate those of the descriptors at a fraction of the cost."""
-    both = torch.cat([a, b]).float()
+    both = torch.cat([a, b]).double()
     mean = both.mean(0)
-    if min(both.shape) <= dims:
-        return a.float() - mean, b.float() - mean
-    _, _, v = torch.pca_lowrank(both - mean, q=dims, center=False, niter=2)
-    return (a.float() - mean) @ v, (b.float() - mean) @ v
+    if both.shape[1] <= dims:
+        return (a.double() - mean).float(), (b.double() - mean).float()
+    centred = both - mean
+    _, vectors = torch.linalg.eigh(centred.T @ centred)  # ascending eigenvalues: deterministic, exact
+    v = vectors[:, -dims:]
+    return ((a.double() - mean) @ v).float(), ((b.double() - mean) @ v).float()
 
 
 def _rank_within(group: torch.Tensor, scores: torch.Tensor) -> torch.Tensor:
