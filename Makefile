@@ -8,7 +8,9 @@ TORCH  := torch==2.13.0
 # build (read when the venv is installed; make clean-venv first to change an existing one)
 TORCH_INDEX ?=
 
-.PHONY: train test test-slow bench clean-venv libusb
+.PHONY: install train test test-slow bench clean-venv libusb
+
+install: $(STAMP)
 
 train: $(STAMP)
 	$(PY) -m zoo.train $(ARGS)

@@ -42,7 +42,10 @@ def test_descriptors_side_by_side_and_scores_summed(members, scans):
 def test_match_is_the_mutual_best_of_the_summed_scores(members, scans):
     ensemble = Ensemble(list(members))
     fa, fb = (ensemble.describe(s, s.points[::4000].astype(np.float64)) for s in scans)
-    m = ensemble.match(fa, fb)
+    m = ensemble.match(fa, fb, exact=True)
+    ensemble.candidates = len(fb)  # every pair a candidate: the members' pair scores, summed, give the same
+    fast = ensemble.match(fa, fb)
+    np.testing.assert_array_equal(np.c_[fast.a, fast.b], np.c_[m.a, m.b])
     scores = np.zeros((len(fa), len(fb)))
     with torch.no_grad():
         for member, (lo, hi) in zip(members, [(0, 256), (256, 512)]):

@@ -71,7 +71,7 @@ def test_bad_values_and_pairs_that_do_not_exist(tmp_path):
 
 def test_the_entry_point_writes_its_outputs(tmp_path):
     res = subprocess.run([sys.executable, "-m", "zoo.register", "data.source.frames=8", "data.sequences.test=[3]",
-                          "registration.min_distance=4", "max_pairs=1", "data.keypoints.radius=2.0",
+                          "registration.min_distance=4", "max_pairs=1", "keypoint_radius=2.0",
                           f"hydra.run.dir={tmp_path}"], cwd=REPO, capture_output=True, text=True, timeout=600)
     assert res.returncode == 0, res.stderr[-2000:]
     metrics = json.loads((tmp_path / "metrics.json").read_text())

@@ -120,7 +120,8 @@ def table() -> str:
         fpr = ", ".join(f"{k} {100 * v:.2f} %" for k, v in c.fpr95.items())
         minutes = c.trained.get("seconds", float("nan")) / 60
         size = c.weights.stat().st_size / 2**20 if c.weights.is_file() else float("nan")
-        rows.append(f"| `{c.name}` | {c.summary} | {fpr} | {minutes:.0f} min, {c.trained.get('machine', '?')} | "
+        name = f"`{c.name}` (default)" if c.name == DEFAULT else f"`{c.name}`"
+        rows.append(f"| {name} | {c.summary} | {fpr} | {minutes:.0f} min, {c.trained.get('machine', '?')} | "
                     f"{size:.1f} MB | {c.licence} |")
     return ("| name | model | FPR95 | training | weights | training data licence |\n|---|---|---|---|---|---|\n"
             + "\n".join(rows))
