@@ -75,7 +75,8 @@ def test_an_unknown_name_lists_the_shipped_ones():
 
 def test_the_table_lists_every_card():
     text = pretrained.table()
-    assert all(f"| `{name}` |" in text for name in SHIPPED) and "simulated by this project (MIT)" in text
+    assert all(f"| `{name}` " in text for name in SHIPPED) and "simulated by this project (MIT)" in text
+    assert text.count("(default)") == 1 and f"| `{pretrained.DEFAULT}` (default) |" in text
 
 
 @pytest.mark.slow
@@ -83,7 +84,7 @@ def test_the_cli_prints_every_card(tmp_path):
     res = subprocess.run([sys.executable, "-m", "zoo.pretrained", f"hydra.run.dir={tmp_path}"], cwd=REPO,
                          capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stderr
-    assert all(f"| `{name}` |" in res.stdout for name in SHIPPED)
+    assert all(f"| `{name}` " in res.stdout for name in SHIPPED)
     assert json.loads((tmp_path / "metrics.json").read_text())["models"] == len(SHIPPED)
 
 
