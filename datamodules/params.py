@@ -45,6 +45,16 @@ def config_params(cls: type[T], node: Mapping, key: str) -> T:
     return cls(**{k: tuple(v) if k in tuples else v for k, v in values.items()})
 
 
+def number_tuple(value) -> tuple[float, ...]:
+    """A list of numbers as a tuple of floats; () for anything else (a string, not its characters)."""
+    if isinstance(value, str):
+        return ()
+    try:
+        return tuple(float(v) for v in value)
+    except (TypeError, ValueError):
+        return ()
+
+
 def check_choices(values, choices, key: str) -> None:
     """Every entry of `values` must be one of `choices` (config key `key`)."""
     unknown = [v for v in values if v not in choices]

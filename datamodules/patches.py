@@ -41,6 +41,7 @@ import numpy as np
 
 from datamodules.errors import DataError
 from datamodules.frames import FRAMES, NORMAL_VOXEL, surface_directions, surface_normals, view_directions
+from datamodules.params import number_tuple
 
 CHANNELS = ("depth", "intensity")
 EMPTY = -1.0
@@ -62,10 +63,7 @@ class PatchParams:
     def __post_init__(self) -> None:
         if not self.cube_size > 0:
             raise DataError(f"data.patch.cube_size={self.cube_size}: must be > 0 (edge of the cube, m)")
-        try:
-            scales = () if isinstance(self.scales, str) else tuple(float(s) for s in self.scales)  # a list too
-        except (TypeError, ValueError):
-            scales = ()
+        scales = number_tuple(self.scales)
         if not scales or not all(s > 0 for s in scales) or len(set(scales)) < len(scales):
             shown = list(self.scales) if isinstance(self.scales, (list, tuple)) else self.scales
             raise DataError(f"data.patch.scales={shown}: give one or more distinct cube edges as multiples of "

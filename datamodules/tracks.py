@@ -32,6 +32,7 @@ import numpy as np
 import open3d as o3d
 
 from datamodules.errors import DataError
+from datamodules.params import number_tuple
 from datamodules.scans.scan import Scan
 
 
@@ -54,12 +55,7 @@ class TrackParams:
         if self.stride < 1:
             raise DataError(f"data.tracks.stride={self.stride}: must be >= 1")
         value = self.min_baseline
-        try:
-            baselines = (float(value),) if isinstance(value, (int, float)) else tuple(float(b) for b in value)
-        except (TypeError, ValueError):
-            baselines = ()
-        if isinstance(value, str):  # not its characters
-            baselines = ()
+        baselines = number_tuple((value,) if isinstance(value, (int, float)) else value)
         if not baselines or not all(b >= 0 for b in baselines):
             raise DataError(f"data.tracks.min_baseline={value}: give one or more distances >= 0 (m; 0 = "
                             "consecutive frames)")

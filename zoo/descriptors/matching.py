@@ -82,20 +82,23 @@ def principal_components(a: torch.Tensor, b: torch.Tensor, dims: int = CANDIDATE
                          ) -> tuple[torch.Tensor, torch.Tensor]:
     """Both sets projected on the `dims` principal axes of their union (centred): Euclidean distances of
     the projections approximate those of the descriptors at a fraction of the cost."""
-    both = torch.cat([a, b]).double()
-    mean = both.mean(0)
-    if both.shape[1] <= dims:
-        return (a.double() - mean).float(), (b.double() - mean).float()
-    centred = both - mean
-    _, vectors = torch.linalg.eigh(centred.T @ centred)  # ascending eigenvalues: deterministic, exact
-    v = vectors[:, -dims:]
-    return ((a.double() - mean) @ v).float(), ((b.double() - mean) @ v).float()
+    centred = torch.cat([a, b]).double()
+    centred -= centred.mean(0)
+    if centred.shape[1] > dims:
+        _, vectors = torch.linalg.eigh(centred.T @ centred)  # ascending eigenvalues: deterministic, exact
+        centred = centred @ vectors[:, -dims:]
+    return centred[: len(a)].float(), centred[len(a):].float()
+
+
+def _by_group(group: torch.Tensor, scores: torch.Tensor) -> torch.Tensor:
+    """The order that sorts entries by group, best score first within each."""
+    order = torch.sort(scores, descending=True, stable=True).indices
+    return order[torch.sort(group[order], stable=True).indices]
 
 
 def _rank_within(group: torch.Tensor, scores: torch.Tensor) -> torch.Tensor:
     """Each entry's rank (0 = best score) among the entries of its group."""
-    order = torch.sort(scores, descending=True, stable=True).indices
-    order = order[torch.sort(group[order], stable=True).indices]
+    order = _by_group(group, scores)
     ranked = group[order]
     start = torch.searchsorted(ranked, ranked)
     rank = torch.empty_like(order)
@@ -123,6 +126,5 @@ def candidate_matches(score_pairs: PairScores, a: torch.Tensor, b: torch.Tensor,
     if mutual:
         keep &= _rank_within(ib, scores) < top_k
     ia, ib, scores = ia[keep], ib[keep], scores[keep]
-    order = torch.sort(scores, descending=True, stable=True).indices
-    order = order[torch.sort(ia[order], stable=True).indices]
+    order = _by_group(ia, scores)
     return ia[order], ib[order], scores[order]
