@@ -44,6 +44,8 @@ api:
   keypoint_radius: 0.3
   keypoints: 10000
   match_size: 1000
+  whole_scan: 0.4     # and describe of every keypoint of a uniform sampling this fine (m)
+  compile: false      # torch.compile the network (zoo.descriptors.inference)
   ckpt: null          # a trained checkpoint or run; null: an untrained backbone + head (speed only)
   backbone: densenet
   head: metric
@@ -66,8 +68,10 @@ inference:
   backbones: ${models.backbones}
   heads: ${models.heads}
   patches: 4096
-  batch: 64         # patches per network call (zoo.descriptors.inference.CPU_BATCH)
+  batch: null       # patches per network call; null: this machine's plan (zoo.descriptors.inference.inference_plan)
+  workers: null     # single-threaded workers of the workers step; null: one per thread
   compile: true     # also time torch.compile (a few seconds to compile each model)
+  onnxruntime: true # also time ONNX Runtime fp32 and int8 (needs the export extra: pip install '.[export]')
   repeats: 3
   ckpt: null        # a trained checkpoint or run of `data` for the FPR95 check
 tables:

@@ -19,6 +19,12 @@ keypoints:              # the descriptor's keypoint sampling where set (null: as
   min_points: null      # fewest scan points in a keypoint's cube
   min_height: 0.5       # m above the ground (0: keep the ground): ground patches look alike at the same range
                         # from every sensor, and their matches pull RANSAC towards the identity
+inference:              # how a learned model's network runs (null: this machine's fastest, Descriptor.load)
+  precision: null       # bf16 | fp32
+  backend: null         # torch | onnxruntime
+  workers: null         # threads embedding patches side by side
+  batch: null           # patches per network call
+  compile: false        # torch.compile (seconds once)
 truth: null             # a 4x4 file (b's frame -> a's) to report the errors against
 out: ${paths.output_dir}
 min_inliers: 12         # fewer RANSAC inliers: not trusted

@@ -39,8 +39,13 @@ def _temporary(path: Path) -> Path:
 
 
 def write_json(path: Path, data: dict) -> None:
+    write_bytes(path, json.dumps(data, indent=2, sort_keys=True, default=str).encode())
+
+
+def write_bytes(path: Path, data: bytes) -> None:
+    """`data` into `path` atomically: a temporary sibling, then a rename (readers never see half a file)."""
     tmp = _temporary(path)
-    tmp.write_text(json.dumps(data, indent=2, sort_keys=True, default=str))
+    tmp.write_bytes(data)
     tmp.replace(path)
 
 

@@ -189,6 +189,10 @@ def extract_patches(points: np.ndarray, intensity: np.ndarray, keypoints: np.nda
     return PatchExtractor(points, intensity, params).patches(keypoints)
 
 
+_CODES = np.arange(256, dtype=np.float32)
+_VALUES = np.where(_CODES == 0, np.float32(EMPTY), (_CODES - 1.0) / 254.0).astype(np.float32)  # decode's table
+
+
 def decode(codes: np.ndarray, channels: tuple[str, ...] = CHANNELS) -> np.ndarray:
     """uint8 patches (..., 2 x scales, R, R) to float32 in [0, 1] with `EMPTY` for empty voxels, keeping
     `channels` of every scale (scale-major: (..., len(channels) x scales, R, R))."""
@@ -198,9 +202,8 @@ def decode(codes: np.ndarray, channels: tuple[str, ...] = CHANNELS) -> np.ndarra
     scales, rest = divmod(codes.shape[-3], len(CHANNELS))
     if rest:
         raise DataError(f"patches of {codes.shape[-3]} channels: expected (depth, intensity) per scale")
-    codes = codes[..., [s * len(CHANNELS) + CHANNELS.index(c) for s in range(scales) for c in channels], :, :]
-    values = (codes.astype(np.float32) - 1.0) / 254.0
-    return np.where(codes == 0, np.float32(EMPTY), values)
+    keep = [s * len(CHANNELS) + CHANNELS.index(c) for s in range(scales) for c in channels]
+    return _VALUES[codes if keep == list(range(codes.shape[-3])) else codes[..., keep, :, :]]
 
 
 @numba.njit(parallel=True, cache=True)

@@ -20,3 +20,5 @@ lr_monitor:
 progress_bar:
   _target_: zoo.models.progress.StepProgressBar
   refresh_rate: 20
+step_times:          # median step and the share of time between steps (metrics.json: train/step_median_s, ...)
+  _target_: zoo.models.step_times.StepTimes

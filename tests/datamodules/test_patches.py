@@ -120,6 +120,15 @@ def test_decode_selects_channels():
         decode(codes, ("colour",))
 
 
+def test_decode_maps_codes_to_values_and_zero_to_empty():
+    codes = np.arange(256, dtype=np.uint8).reshape(1, 4, 8, 8)  # two scales of (depth, intensity)
+    values = decode(codes)
+    assert values.dtype == np.float32 and values.shape == (1, 4, 8, 8)
+    assert values[0, 0, 0, 0] == EMPTY and values[0, 0, 0, 1] == 0.0 and values[0, 3, 7, 7] == 1.0
+    np.testing.assert_array_equal(values.ravel()[1:], (np.arange(1, 256, dtype=np.float32) - 1) / np.float32(254))
+    np.testing.assert_array_equal(decode(codes, ("intensity",)), values[:, [1, 3]])  # each scale's intensity
+
+
 @pytest.mark.parametrize("params", [EXACT, GRID])
 def test_scales_hold_the_same_keypoint_in_larger_cubes(params):
     pts, inten = _wall(10.3)  # 2 m x 2 m, 0.3 m behind the keypoint

@@ -1,6 +1,8 @@
-"""The `Descriptor` API's speed: `describe` throughput on one HDL-64E scan (patches and network apart),
-and `match` of N x M keypoints — the metric head's factorised all-pairs scores against the naive head
-call on every concatenated pair (the baseline, same run, same precision), hinge and FPFH beside them."""
+"""The `Descriptor` API's speed: `describe` throughput on one HDL-64E scan (patches and network apart, the
+extraction's share, the network's share of this CPU's matmul peak), a whole scan's `describe` at one
+sampling radius, and `match` of N x M keypoints — the metric head's factorised all-pairs scores against the
+naive head call on every concatenated pair (the baseline, same run, same precision), hinge and FPFH beside
+them."""
 from __future__ import annotations
 
 import numpy as np
@@ -8,6 +10,7 @@ import torch
 from omegaconf import DictConfig
 
 from datamodules.keypoints import uniform_sample
+from zoo.benchmarks.inference import flops_per_patch, matmul_peak
 from zoo.benchmarks.patches import _scan
 from zoo.benchmarks.timing import timed
 from zoo.descriptors.base import Descriptor, Features
@@ -36,10 +39,14 @@ def run(cfg: DictConfig, data: DictConfig) -> tuple[dict[str, float], str]:
     points, intensity, what = _scan(cfg)
     keys = points[uniform_sample(points, cfg.keypoint_radius)].astype(np.float64)
     keys = keys[np.random.default_rng(0).choice(len(keys), min(cfg.keypoints, len(keys)), replace=False)]
-    d = Descriptor.load(cfg.ckpt) if cfg.ckpt else untrained(cfg.backbone, cfg.head)
+    options = {"compile": cfg.compile}
+    d = Descriptor.load(cfg.ckpt, **options) if cfg.ckpt else untrained(cfg.backbone, cfg.head, **options)
     d.describe((points, intensity), keys[:64])  # JIT and oneDNN warm-up
     patch_s, codes = timed(lambda: d.patches(points, intensity, keys), cfg.repeats)
     net_s, descriptors = timed(lambda: d.embed_codes(codes), cfg.repeats)  # = describe(scan, keys), timed apart
+    whole = points[uniform_sample(points, cfg.whole_scan)].astype(np.float64)
+    whole_s = timed(lambda: d.describe((points, intensity), whole), cfg.repeats)[0]
+    peak, flops = matmul_peak(torch.float32 if d.precision == "fp32" else torch.bfloat16), flops_per_patch(d.module)
     n = cfg.match_size
     fa = Features(keys[:n], descriptors[:n], d.identity)
     fb = Features(keys[-n:], descriptors[-n:], d.identity)
@@ -58,6 +65,9 @@ def run(cfg: DictConfig, data: DictConfig) -> tuple[dict[str, float], str]:
     k = len(keys)
     metrics = {"api/describe/keypoints": k, "api/describe/patches_per_s": k / patch_s,
                "api/describe/network_per_s": k / net_s, "api/describe/keypoints_per_s": k / (patch_s + net_s),
+               "api/describe/patches_share": patch_s / (patch_s + net_s),
+               "api/describe/network_share_of_peak": flops * k / net_s / peak,
+               "api/describe/whole_scan_keypoints": len(whole), "api/describe/whole_scan_s": whole_s,
                "api/match/factorised_s": fast_s, "api/match/naive_s": naive_s,
                "api/match/speedup": naive_s / fast_s, "api/match/same_top1": same,
                "api/match/same_top1_fp32": same_fp32,
@@ -66,7 +76,12 @@ def run(cfg: DictConfig, data: DictConfig) -> tuple[dict[str, float], str]:
     report = (f"## Descriptor API ({what}, {len(points):,} points; {d.name}, precision {d.precision}, "
               f"{weights})\n\n"
               f"describe {k:,} keypoints: patches {k / patch_s:,.0f}/s ({1e3 * patch_s:.0f} ms), network "
-              f"{k / net_s:,.0f}/s ({1e3 * net_s:.0f} ms), together {k / (patch_s + net_s):,.0f} keypoints/s\n\n"
+              f"{k / net_s:,.0f}/s ({1e3 * net_s:.0f} ms), together {k / (patch_s + net_s):,.0f} keypoints/s; "
+              f"patches {100 * patch_s / (patch_s + net_s):.0f} % of the time; the network's "
+              f"{flops / 1e6:.1f} MFLOP a patch at {flops * k / net_s / 1e9:.0f} GFLOP/s, "
+              f"{100 * flops * k / net_s / peak:.0f} % of this CPU's {d.precision} matmul peak ({peak / 1e9:.0f} "
+              f"GFLOP/s, same run; plan: {d.plan})\n\n"
+              f"describe the whole scan, keypoints every {cfg.whole_scan} m ({len(whole):,}): {whole_s:.2f} s\n\n"
               f"| match {n} x {n} | seconds | vs naive |\n|---|---|---|\n"
               f"| metric head, naive all-pairs head call (baseline) | {naive_s:.3f} | 1.00x |\n"
               f"| metric head, factorised, streaming top-1 | {fast_s:.3f} | {naive_s / fast_s:.2f}x faster |\n"

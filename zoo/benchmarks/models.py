@@ -12,7 +12,7 @@ import torch
 from omegaconf import DictConfig
 
 from datamodules.batches import PositivePairs
-from zoo.benchmarks.inference import embed_all, patches_per_s
+from zoo.benchmarks.inference import embed_all, patches_per_s, random_codes
 from zoo.descriptors.learned import LearnedDescriptor
 from zoo.models.mining import MiningParams
 from zoo.models.module import DescriptorModule
@@ -46,16 +46,16 @@ def _train_rate(module: DescriptorModule, batch: int, steps: int, bf16: bool) ->
 
 
 def _embed_rate(module: DescriptorModule, batch: int, bf16: bool, repeats: int = 3) -> float:
-    x = torch.rand(batch, module.hparams.in_channels, 64, 64)
+    codes = random_codes(batch, module.hparams.in_channels)
     module.eval()
-    return patches_per_s(lambda: embed_all(module.embed, x, batch, autocast=bf16), batch, repeats)
+    return patches_per_s(lambda: embed_all(module.embed, codes, batch, autocast=bf16), batch, repeats)
 
 
 def _graph_rate(module: DescriptorModule, batch: int, bf16: bool, repeats: int = 3) -> float:
-    """Descriptors/s of the inference graph in the eager figure's precision, at its own batch size."""
+    """Descriptors/s of `describe`'s network (this machine's plan) in the eager figure's precision."""
     d = LearnedDescriptor(module, module.name, precision="bf16" if bf16 else "fp32")
-    x = torch.rand(batch, module.hparams.in_channels, 64, 64)
-    return patches_per_s(lambda: embed_all(d.graph, x, d.batch, d.dtype), batch, repeats)
+    codes = random_codes(batch, module.hparams.in_channels)
+    return patches_per_s(lambda: d.embed_codes(codes), batch, repeats)
 
 
 def run(cfg: DictConfig, data: DictConfig) -> tuple[dict[str, float], str]:

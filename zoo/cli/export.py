@@ -10,7 +10,6 @@ input (ONNX through onnxruntime, where installed) and the largest difference is 
 """
 from __future__ import annotations
 
-import inspect
 import json
 from dataclasses import asdict
 from pathlib import Path
@@ -26,6 +25,7 @@ from datamodules.errors import DataError
 from datamodules.patches import EMPTY, PatchParams
 from zoo.cli.app import clean_errors, write_outputs
 from zoo.descriptors.inference import Embedder
+from zoo.descriptors.onnx import export_onnx, session
 from zoo.models.checkpoints import load_module, resolve_checkpoint
 from zoo.models.module import DescriptorModule
 
@@ -60,10 +60,7 @@ def export_graph(graph: nn.Module, example: tuple[torch.Tensor, ...], path: Path
     if fmt == "torchscript":
         torch.jit.trace(graph, example).save(str(path))
         return
-    names = list(inspect.signature(graph.forward).parameters)
-    batch = torch.export.Dim("batch", min=1)
-    torch.onnx.export(graph, example, str(path), input_names=names, output_names=["out"],
-                      dynamic_shapes={n: {0: batch} for n in names}, dynamo=True, external_data=False, verbose=False)
+    export_onnx(graph, example, path)
 
 
 def run_exported(path: Path, fmt: str, inputs: tuple[torch.Tensor, ...]) -> np.ndarray | None:
@@ -71,12 +68,12 @@ def run_exported(path: Path, fmt: str, inputs: tuple[torch.Tensor, ...]) -> np.n
     if fmt == "torchscript":
         return torch.jit.load(str(path))(*inputs).detach().numpy()
     try:
-        import onnxruntime
+        import onnxruntime  # noqa: F401
     except ImportError:
         return None
-    session = onnxruntime.InferenceSession(str(path), providers=["CPUExecutionProvider"])
-    names = [i.name for i in session.get_inputs()]
-    return session.run(None, {n: x.numpy() for n, x in zip(names, inputs)})[0]
+    ort = session(path, threads=torch.get_num_threads())
+    names = [i.name for i in ort.get_inputs()]
+    return ort.run(None, {n: x.numpy() for n, x in zip(names, inputs)})[0]
 
 
 def export(module: DescriptorModule, fmt: str, out: Path, check_batch: int = 7) -> dict[str, float]:

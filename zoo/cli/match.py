@@ -40,7 +40,7 @@ def descriptor(cfg: DictConfig) -> tuple[Descriptor, str]:
     if cfg.handcrafted:
         return Descriptor.handcrafted(cfg.handcrafted, cfg.radius, keypoints), f"{cfg.handcrafted} (radius {cfg.radius} m)"
     source = cfg.ckpt or f"{PREFIX}{cfg.model or DEFAULT}"
-    return Descriptor.load(source, keypoints=keypoints), str(source)
+    return Descriptor.load(source, keypoints=keypoints, **cfg.inference), str(source)
 
 
 def write_matches(path: Path, r: Registration) -> None:

@@ -25,6 +25,7 @@ from zoo.cli.allocator import keep_freed_memory
 from zoo.cli.app import clean_errors, provenance, write_outputs
 from zoo.models.checkpoints import check_resume
 from zoo.models.module import DescriptorModule
+from zoo.models.step_times import StepTimes
 from zoo.plots import roc_figure
 
 
@@ -78,6 +79,9 @@ def train(cfg: DictConfig) -> dict[str, float]:
                "steps": trainer.global_step,
                "train_pairs_per_s": 2 * dm.batch_size * trainer.global_step * trainer.world_size / train_seconds,
                "val/fpr95_best": float(module.val_fpr95_best.compute())}
+    for callback in callbacks:
+        if isinstance(callback, StepTimes):
+            metrics |= callback.summary()
     if cfg.test:  # on every rank: the test loop is distributed like the others
         best = trainer.checkpoint_callback.best_model_path if trainer.checkpoint_callback else ""
         # fast_dev_run saves no checkpoint: then the in-memory weights are tested

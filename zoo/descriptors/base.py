@@ -127,19 +127,22 @@ class Descriptor(ABC):
 
     @staticmethod
     def load(path: str | Path | Sequence[str | Path], device: str | None = None, keypoints: dict | None = None,
-             precision: str | None = None, compile: bool = False) -> Descriptor:
+             precision: str | None = None, compile: bool = False, backend: str | None = None,
+             workers: int | None = None, batch: int | None = None) -> Descriptor:
         """A trained descriptor from a `.ckpt`, a run directory (or its `checkpoints/`), a multirun
-        directory with one run, or a shipped model (`pretrained:NAME`); a list of them loads an `Ensemble` (`zoo.descriptors.ensemble`: descriptors side by
-        side, scores summed; the options below apply to every member, keypoints are sampled as the first
-        member samples them); `keypoints` overrides fields of the recorded sampling that `describe(scan)`
-        uses ({"radius": 0.5}); `precision` 'bf16' | 'fp32' (default: bf16 where the CPU has bfloat16
-        units); `compile`: run the network through `torch.compile` (seconds once per process; faster for
-        most backbones, see `zoo.bench 'suites=[inference]'`)."""
+        directory with one run, or a shipped model (`pretrained:NAME`); a list of them loads an `Ensemble`
+        (`zoo.descriptors.ensemble`: descriptors side by side, scores summed; the options below apply to every
+        member, keypoints are sampled as the first member samples them). `keypoints` overrides fields of the
+        recorded sampling that `describe(scan)` uses ({"radius": 0.5}). How the network runs defaults to this
+        machine's fastest way (`zoo.descriptors.inference.inference_plan`): `precision` 'bf16' | 'fp32' (bf16
+        where the CPU has bfloat16 units); `compile`: through `torch.compile` (seconds once per process);
+        `backend` 'torch' | 'onnxruntime'; `workers`: threads embedding batches side by side; `batch`: patches
+        per network call."""
+        options = {"keypoints": keypoints, "precision": precision, "compile": compile, "backend": backend,
+                   "workers": workers, "batch": batch}
         if isinstance(path, Sequence) and not isinstance(path, str):
-            return Descriptor.kinds["ensemble"]([Descriptor.load(p, device, keypoints, precision, compile)
-                                                 for p in path])
-        return Descriptor.kinds["learned"].from_checkpoint(path, device, keypoints=keypoints, precision=precision,
-                                                           compile=compile)
+            return Descriptor.kinds["ensemble"]([Descriptor.load(p, device, **options) for p in path])
+        return Descriptor.kinds["learned"].from_checkpoint(path, device, **options)
 
     @staticmethod
     def pretrained(name: str | None = None, **options) -> Descriptor:

@@ -2,8 +2,9 @@
 
 `describe` cuts the checkpoint's own patches (its recorded patch definition and channels) around the
 keypoints of a scan in one batched pass and embeds them in batches through the model's inference graph
-(`zoo.descriptors.inference`: BatchNorm folded, channels_last; optionally compiled), in bf16 where the CPU trainer
-would use it (`cpu_precision`), fp32 otherwise. Scores: the head's (metric: logit difference; hinge: minus the
+(`zoo.descriptors.inference`: BatchNorm folded, channels_last; optionally compiled, or run by ONNX Runtime) as
+this machine's plan says: bf16 where the CPU trainer would use it (`cpu_precision`), else fp32 on one
+single-threaded worker per core. Scores: the head's (metric: logit difference; hinge: minus the
 distance), in fp32 for aligned rows (`score`, what the evaluation uses: no rounding ties); `match` runs
 the head's all-pairs scores block by block in the descriptor's precision (bf16 is ~3x faster there).
 """
@@ -12,22 +13,22 @@ from __future__ import annotations
 import hashlib
 import warnings
 from contextlib import nullcontext
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import torch
 
-from datamodules.errors import DataError
 from datamodules.extraction import EXTRACTION_VERSION
 from datamodules.keypoints import KeypointParams, keypoint_params
 from datamodules.patches import PatchExtractor, PatchParams, decode
 from zoo.descriptors.base import Descriptor
-from zoo.descriptors.inference import CPU_BATCH, GPU_BATCH, CompiledGraph, inference_graph
+from zoo.descriptors.inference import CompiledGraph, Workers, inference_graph, inference_plan
 from zoo.descriptors.matching import Pairwise
+from zoo.descriptors.onnx import OnnxGraph
 from zoo.descriptors.pretrained import is_pretrained, load_pretrained
 from zoo.models.checkpoints import default_data_info, load_module, resolve_checkpoint
 from zoo.models.module import DescriptorModule
-from zoo.models.precision import cpu_precision
 
 
 class LearnedDescriptor(Descriptor, kind="learned"):
@@ -35,22 +36,37 @@ class LearnedDescriptor(Descriptor, kind="learned"):
 
     def __init__(self, module: DescriptorModule, identity: str, device: str | None = None, batch: int | None = None,
                  precision: str | None = None, keypoints: KeypointParams | dict | None = None,
-                 compile: bool = False):
+                 compile: bool = False, workers: int | None = None, backend: str | None = None):
         """`precision`: 'bf16' or 'fp32'; default bf16 on CPUs with bfloat16 units and on GPUs.
-        `batch`: patches per network call (default 64 on a CPU, 1024 on a GPU).
+        `batch`: patches per network call; `workers`: threads embedding batches side by side, one intra-op
+        thread each (defaults: `zoo.descriptors.inference.inference_plan`, this machine's fastest).
         `keypoints`: fields of the recorded keypoint sampling to override (or a whole `KeypointParams`).
-        `compile`: run the inference graph through `torch.compile` (a few seconds once, then faster)."""
+        `compile`: run the inference graph through `torch.compile` (a few seconds once, then faster).
+        `backend`: 'torch' or 'onnxruntime' (fp32, CPU; the graph exported once and cached); default: the
+        backbone's fastest here."""
         self.device = torch.device(device or ("cuda" if torch.cuda.is_available() else "cpu"))
         self.module = module.eval().to(self.device)
-        if precision is None:
-            precision = "bf16" if self.device.type == "cuda" or cpu_precision() == "bf16-mixed" else "fp32"
-        if precision not in ("bf16", "fp32"):
-            raise DataError(f"precision={precision!r}: use 'bf16' or 'fp32'")
-        self.precision = precision
-        self.batch = batch or (CPU_BATCH if self.device.type == "cpu" else GPU_BATCH)
-        self.dtype = torch.bfloat16 if precision == "bf16" else torch.float32
+        self.plan = inference_plan(self.device, precision, batch, workers, backend, compile,
+                                   module.backbone.fp32_backend)
+        self.precision, self.batch = self.plan.precision, self.plan.batch
+        self.dtype = torch.bfloat16 if self.precision == "bf16" else torch.float32
         graph = inference_graph(self.module, self.dtype)
-        self.graph = CompiledGraph(graph, self.batch) if compile else graph
+        size = module.backbone.patch_size
+        example = torch.zeros(self.batch, module.hparams.in_channels, size, size, dtype=self.dtype, device=self.device)
+        single = self.plan.workers > 1  # each worker's ops on one thread
+        if self.plan.backend == "onnxruntime":
+            try:
+                graph = OnnxGraph(graph, example, 1 if single else torch.get_num_threads())
+            except Exception as error:  # noqa: BLE001  any export failure: torch still runs the model
+                if backend is not None:
+                    raise
+                warnings.warn(f"{identity}: exporting to ONNX Runtime failed ({error}); running it in torch "
+                              "(backend='torch' hides this)", stacklevel=3)
+                self.plan = replace(self.plan, backend="torch")
+        elif compile:
+            graph = CompiledGraph(graph, self.batch, example, single)
+        self.graph = graph
+        self.workers = Workers(self.plan.workers)
         data = module.hparams.data or default_data_info(module.hparams.channels)
         if data.get("extraction_version", EXTRACTION_VERSION) != EXTRACTION_VERSION:
             warnings.warn(f"{identity}: trained on patches of extraction version {data['extraction_version']}, "
@@ -86,10 +102,13 @@ class LearnedDescriptor(Descriptor, kind="learned"):
     def embed_codes(self, codes: np.ndarray) -> np.ndarray:
         """uint8 patches (K, 2 x scales, R, R) as the extractor writes them -> (K, size) float32 descriptors."""
         out = np.empty((len(codes), self.size), np.float32)
-        with torch.no_grad():
-            for i in range(0, len(codes), self.batch):
-                x = torch.from_numpy(decode(codes[i:i + self.batch], self.channels)).to(self.device, self.dtype)
-                out[i:i + len(x)] = self.graph(x.contiguous(memory_format=torch.channels_last)).float().cpu().numpy()
+
+        def embed(start: int, stop: int) -> None:
+            x = torch.from_numpy(decode(codes[start:stop], self.channels)).to(self.device, self.dtype)
+            with torch.no_grad():
+                out[start:stop] = self.graph(x.contiguous(memory_format=torch.channels_last)).float().cpu().numpy()
+
+        self.workers.run(embed, len(codes), self.batch)
         return out
 
     def patches(self, points: np.ndarray, intensity: np.ndarray, keypoints: np.ndarray) -> np.ndarray:

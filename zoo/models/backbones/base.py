@@ -12,6 +12,7 @@ class Backbone(nn.Module):
     last: nn.Module
     towers: int = 1  # separate networks side by side (zoo/models/backbones/towers.py)
     compiles: bool = True  # whether torch.compile speeds up its training steps (`DescriptorModule.compile_training`)
+    fp32_backend: str = "torch"  # its fastest inference backend on a CPU without bfloat16 units (zoo.bench inference)
 
     @property
     def name(self) -> str:

@@ -19,6 +19,7 @@ from zoo.registry import BACKBONES
 @BACKBONES.register("matchnet")
 class MatchNet(Backbone):
     compiles = False  # compiled training steps took 1.06-1.11 s against 0.88-0.92 s eager (2-core AMD EPYC)
+    fp32_backend = "onnxruntime"  # 1.2x the torch graph's descriptors/s on a 2-core AMD EPYC (docs/results.md)
 
     def __init__(self, in_channels: int = 2, patch_size: int = 64):
         super().__init__(in_channels, patch_size)

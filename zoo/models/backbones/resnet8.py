@@ -28,6 +28,8 @@ class ResidualBlock(nn.Module):
 
 @BACKBONES.register("resnet8")
 class ResNet8(Backbone):
+    fp32_backend = "onnxruntime"  # 1.7x the torch graph's descriptors/s on a 2-core AMD EPYC (docs/results.md)
+
     def __init__(self, in_channels: int = 2, out_channels: int = 64, patch_size: int = 64):
         super().__init__(in_channels, patch_size)
         self.trunk = nn.Sequential(

@@ -46,6 +46,7 @@ class Towers(Backbone):
         nets = BACKBONES.build_copies(tower, "backbone.tower", scales, "towers", "densenet",
                                       in_channels=in_channels // scales, patch_size=patch_size)
         self.towers, self.tower_name, self.compiles = scales, nets[0].name, nets[0].compiles
+        self.fp32_backend = nets[0].fp32_backend
         self.trunk = PerGroup([net.trunk for net in nets])
         self.last = PerGroup([net.last for net in nets])
 
