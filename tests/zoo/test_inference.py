@@ -113,6 +113,11 @@ def test_the_plan_follows_the_cpu_and_takes_overrides():
         inference_plan(cpu, "bf16", backend="onnxruntime")
     with pytest.raises(DataError, match="workers=0: both must be >= 1"):
         inference_plan(cpu, workers=0)
+    with pytest.raises(DataError, match="not compiled by torch: drop compile=True"):
+        inference_plan(cpu, "fp32", backend="onnxruntime", compile=True)
+    if plan.precision == "fp32":  # bf16 asked of a CPU without bfloat16 units
+        with pytest.warns(UserWarning, match="emulated: several times slower"):
+            assert inference_plan(cpu, "bf16").precision == "bf16"
 
 
 def test_the_onnxruntime_backend_gives_the_torch_graphs_descriptors_and_caches_its_export(tmp_path, monkeypatch):

@@ -204,8 +204,7 @@ def run(cfg: DictConfig, data: DictConfig) -> tuple[dict[str, float], str]:
             metrics |= {f"inference/{module.name}/flops_per_patch": flops,
                         f"inference/{module.name}/baseline_per_s": base,
                         f"inference/{module.name}/best_per_s": best, f"inference/{module.name}/speedup": best / base,
-                        f"inference/{module.name}/share_of_peak": share,
-                        **{f"inference/{module.name}/{name}_per_s": rate for name, rate, _ in rows}}
+                        f"inference/{module.name}/share_of_peak": share}
             lines = []
             for i, (name, rate, error) in enumerate(rows):
                 before = f"{rate / rows[i - 1][1]:.2f}x" if name.startswith("+") else "—"

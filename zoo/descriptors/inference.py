@@ -82,9 +82,13 @@ def inference_plan(device: torch.device, precision: str | None = None, batch: in
     precision = precision or auto.precision
     if precision not in ("bf16", "fp32"):
         raise DataError(f"precision={precision!r}: use 'bf16' or 'fp32'")
-    if backend == "onnxruntime" and (precision != "fp32" or compile):
-        raise DataError(f"backend='onnxruntime' runs fp32 and uncompiled, not precision={precision!r} "
-                        f"compile={compile}")
+    if backend == "onnxruntime" and precision != "fp32":
+        raise DataError(f"backend='onnxruntime' runs fp32, not precision={precision!r}")
+    if backend == "onnxruntime" and compile:
+        raise DataError("backend='onnxruntime' is not compiled by torch: drop compile=True, or use backend='torch'")
+    if device.type == "cpu" and precision == "bf16" and auto.precision != "bf16" and backend == "torch":
+        warnings.warn("precision='bf16' on a CPU without bfloat16 units is emulated: several times slower than "
+                      "fp32 (leave precision out for this CPU's best)", stacklevel=3)
     plan = Plan(precision, auto.batch if batch is None else batch, auto.workers if workers is None else workers,
                 backend, compile)
     if plan.batch < 1 or plan.workers < 1:
