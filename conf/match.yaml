@@ -52,4 +52,5 @@ hydra:
       bag directory); a_index / b_index pick a folder's or bag's frame, topic a bag's PointCloud2 topic.
       Writes transform.txt (4x4, maps b's points into a's frame), matches.csv, report.md, metrics.json and
       alignment.png / matches.png; exits 1 with one line, the report still written, when the result is not
-      to be trusted (too few inliers or a low ICP fitness).
+      to be trusted (too few inliers or a low ICP fitness). inference.precision|batch|workers|compile|backend:
+      how a learned model's network runs (default: this CPU's fastest).

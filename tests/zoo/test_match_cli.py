@@ -106,6 +106,11 @@ def test_two_descriptors_at_once_and_a_missing_file_are_one_line_each():
         descriptor(cfg)
     with pytest.raises(DataError, match=r"x\.bin: no such file \(a\)"):
         read_scan("x.bin", key="a")
+    cfg = OmegaConf.create({"model": None, "ckpt": None, "handcrafted": None, "keypoints": {},
+                            "inference": {"workers": None, "worker": 1}})  # as +inference.worker=1 gives
+    with pytest.raises(DataError, match=r"^inference\.worker: not an inference option; choose from "
+                                        r"inference\.precision, inference\.batch, inference\.workers"):
+        descriptor(cfg)
 
 
 def test_the_api_registers_as_the_cli_is_configured():

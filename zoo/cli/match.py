@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import csv
 import sys
+from dataclasses import fields
 from pathlib import Path
 
 import hydra
@@ -24,6 +25,7 @@ from datamodules.scans.inputs import read_scan
 from datamodules.scans.poses import read_matrix
 from zoo.cli.app import clean_errors, write_outputs
 from zoo.descriptors.base import Descriptor
+from zoo.descriptors.inference import Plan
 from zoo.descriptors.pretrained import DEFAULT, PREFIX
 from zoo.plots import matches_figure, scan_pair_figure
 from zoo.registration.motion import RansacParams, motion_errors, transform
@@ -39,8 +41,14 @@ def descriptor(cfg: DictConfig) -> tuple[Descriptor, str]:
     keypoints = {k: v for k, v in cfg.keypoints.items() if v is not None} or None
     if cfg.handcrafted:
         return Descriptor.handcrafted(cfg.handcrafted, cfg.radius, keypoints), f"{cfg.handcrafted} (radius {cfg.radius} m)"
+    options = dict(cfg.inference)
+    known = [f.name for f in fields(Plan)]
+    unknown = sorted(set(options) - set(known))
+    if unknown:
+        raise DataError(f"inference.{unknown[0]}: not an inference option; choose from "
+                        f"{', '.join(f'inference.{k}' for k in known)}")
     source = cfg.ckpt or f"{PREFIX}{cfg.model or DEFAULT}"
-    return Descriptor.load(source, keypoints=keypoints, **cfg.inference), str(source)
+    return Descriptor.load(source, keypoints=keypoints, **options), str(source)
 
 
 def write_matches(path: Path, r: Registration) -> None:
