@@ -18,9 +18,9 @@ from omegaconf import DictConfig
 from torch.utils.flop_counter import FlopCounterMode
 
 from datamodules.patches import CHANNELS, decode
-from zoo.descriptors.inference import Workers, inference_plan, onnx_installed
+from zoo.descriptors.inference import inference_plan, onnx_installed
 from zoo.descriptors.learned import LearnedDescriptor
-from zoo.descriptors.onnx import export_onnx, session
+from zoo.descriptors.onnx import OnnxGraph, export_onnx, session
 from zoo.evaluation.data import check_patch, evaluation_data
 from zoo.models.checkpoints import default_data_info
 from zoo.models.metrics import fpr_at_tpr
@@ -85,27 +85,16 @@ def int8_embed(module: DescriptorModule, codes: np.ndarray, batch: int, workers:
         def get_next(self) -> dict | None:
             return next(self.batches, None)
 
-    d = LearnedDescriptor(module, "", precision="fp32", batch=batch, workers=1, backend="torch")
-    graph = d.graph.to(memory_format=torch.contiguous_format)
+    d = LearnedDescriptor(module, "", precision="fp32", batch=batch, workers=workers, backend="torch")
+    graph = d.graph.to(memory_format=torch.contiguous_format)  # exported, then replaced by the int8 session
     with tempfile.TemporaryDirectory() as tmp:
         fp32, ready, int8 = (Path(tmp) / f"{name}.onnx" for name in ("fp32", "ready", "int8"))
         export_onnx(graph, (torch.zeros(batch, *codes.shape[1:]),), fp32)
         quant_pre_process(str(fp32), str(ready))  # shapes inferred, graph optimised: as the quantizer asks
         quantize_static(str(ready), str(int8), Patches(), quant_format=QuantFormat.QOperator, per_channel=True,
                         activation_type=QuantType.QUInt8, weight_type=QuantType.QInt8)
-        ort = session(int8, 1 if workers > 1 else torch.get_num_threads())
-    pool = Workers(workers)
-
-    def embed_codes() -> np.ndarray:
-        out = np.empty((len(codes), d.size), np.float32)
-
-        def embed(start: int, stop: int) -> None:
-            out[start:stop] = ort.run(None, {"x": decode(codes[start:stop])})[0]
-
-        pool.run(embed, len(codes), batch)
-        return out
-
-    return embed_codes
+        d.graph = OnnxGraph(session(int8, 1 if workers > 1 else torch.get_num_threads()))
+    return lambda: d.embed_codes(codes)
 
 
 def levers(module: DescriptorModule, codes: np.ndarray, cfg: DictConfig, bf16: bool

@@ -68,10 +68,9 @@ def run_exported(path: Path, fmt: str, inputs: tuple[torch.Tensor, ...]) -> np.n
     if fmt == "torchscript":
         return torch.jit.load(str(path))(*inputs).detach().numpy()
     try:
-        import onnxruntime  # noqa: F401
-    except ImportError:
+        ort = session(path, threads=torch.get_num_threads())
+    except DataError:  # no onnxruntime
         return None
-    ort = session(path, threads=torch.get_num_threads())
     names = [i.name for i in ort.get_inputs()]
     return ort.run(None, {n: x.numpy() for n, x in zip(names, inputs)})[0]
 

@@ -63,8 +63,9 @@ def inference_plan(device: torch.device, precision: str | None = None, batch: in
     """This machine's fastest plan (module docstring), with the given fields in its place; `fp32_backend`: the
     model's fastest backend for fp32 on a CPU (`Backbone.fp32_backend`), taken where it is installed and
     neither bf16 nor `compile` is asked for."""
+    bf16_cpu = device.type == "cpu" and cpu_precision() == "bf16-mixed"  # a CPU with bfloat16 units
     if backend is None:
-        fp32 = device.type == "cpu" and precision != "bf16" and cpu_precision() != "bf16-mixed"
+        fp32 = device.type == "cpu" and precision != "bf16" and not bf16_cpu
         backend = fp32_backend if fp32 and not compile and onnx_installed() else "torch"
     if backend not in BACKENDS:
         raise DataError(f"backend={backend!r}: choose from {', '.join(BACKENDS)}")
@@ -72,7 +73,7 @@ def inference_plan(device: torch.device, precision: str | None = None, batch: in
         raise DataError("backend='onnxruntime' needs ONNX Runtime and torch's ONNX exporter: "
                         "pip install onnxruntime onnx onnxscript (this package's extra: pip install '.[export]')")
     if device.type == "cpu":
-        bf16 = cpu_precision() == "bf16-mixed" and backend == "torch"
+        bf16 = bf16_cpu and backend == "torch"
         auto = Plan("bf16", 64, 1) if bf16 else Plan("fp32", 32, torch.get_num_threads())
     else:
         if backend != "torch" or (workers or 1) > 1:

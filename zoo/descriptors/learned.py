@@ -25,7 +25,7 @@ from datamodules.patches import PatchExtractor, PatchParams, decode
 from zoo.descriptors.base import Descriptor
 from zoo.descriptors.inference import CompiledGraph, Workers, inference_graph, inference_plan
 from zoo.descriptors.matching import Pairwise
-from zoo.descriptors.onnx import OnnxGraph
+from zoo.descriptors.onnx import onnx_graph
 from zoo.descriptors.pretrained import is_pretrained, load_pretrained
 from zoo.models.checkpoints import default_data_info, load_module, resolve_checkpoint
 from zoo.models.module import DescriptorModule
@@ -56,7 +56,7 @@ class LearnedDescriptor(Descriptor, kind="learned"):
         single = self.plan.workers > 1  # each worker's ops on one thread
         if self.plan.backend == "onnxruntime":
             try:
-                graph = OnnxGraph(graph, example, 1 if single else torch.get_num_threads())
+                graph = onnx_graph(graph, example, 1 if single else torch.get_num_threads())
             except Exception as error:  # noqa: BLE001  any export failure: torch still runs the model
                 if backend is not None:
                     raise

@@ -96,26 +96,31 @@ def cached_session(path: Path, threads: int) -> onnxruntime.InferenceSession | N
 
 
 class OnnxGraph:
-    """An fp32 inference graph through ONNX Runtime: patches (B, C, R, R) -> descriptors (B, size), as the
-    torch graph it was exported from. The export (seconds) is cached by `graph_key` in `cache_dir()`, written
-    atomically; a cached file that ONNX Runtime cannot load is exported again."""
+    """An ONNX Runtime session as an inference graph: patches (B, C, R, R) -> descriptors (B, size)."""
 
-    def __init__(self, graph: nn.Module, example: torch.Tensor, threads: int):
-        graph = copy.deepcopy(graph).float().to(memory_format=torch.contiguous_format).eval()  # what ONNX describes
-        example = example.float().contiguous()
-        path = cache_dir() / f"{graph_key(graph, example)}.onnx"
-        self.session = cached_session(path, threads)
-        if self.session is None:
-            model = export_onnx(graph, (example.new_zeros(2, *example.shape[1:]),))  # batch dynamic from 2
-            self.session = session(model, threads)
-            try:
-                path.parent.mkdir(parents=True, exist_ok=True)
-                write_bytes(path, model)
-            except OSError as error:
-                warnings.warn(f"could not cache the ONNX export in {path.parent} ({error}); it is exported again "
-                              "at the next load (set ZOO_CACHE_DIR to a writable folder)", stacklevel=2)
-        self.input = self.session.get_inputs()[0].name
+    def __init__(self, session: onnxruntime.InferenceSession):
+        self.session, self.input = session, session.get_inputs()[0].name
 
     def __call__(self, x: torch.Tensor) -> torch.Tensor:
         x = np.ascontiguousarray(x.float().numpy())
         return torch.from_numpy(self.session.run(None, {self.input: x})[0])
+
+
+def onnx_graph(graph: nn.Module, example: torch.Tensor, threads: int) -> OnnxGraph:
+    """The fp32 torch inference `graph` run by ONNX Runtime on `threads` intra-op threads. The export (seconds)
+    is cached by `graph_key` in `cache_dir()`, written atomically; a cached file that ONNX Runtime cannot load
+    is exported again."""
+    graph = copy.deepcopy(graph).float().to(memory_format=torch.contiguous_format).eval()  # what ONNX describes
+    example = example.float().contiguous()
+    path = cache_dir() / f"{graph_key(graph, example)}.onnx"
+    ort = cached_session(path, threads)
+    if ort is None:
+        model = export_onnx(graph, (example.new_zeros(2, *example.shape[1:]),))  # batch dynamic from 2
+        ort = session(model, threads)
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            write_bytes(path, model)
+        except OSError as error:
+            warnings.warn(f"could not cache the ONNX export in {path.parent} ({error}); it is exported again "
+                          "at the next load (set ZOO_CACHE_DIR to a writable folder)", stacklevel=3)
+    return OnnxGraph(ort)
