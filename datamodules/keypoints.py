@@ -83,8 +83,9 @@ def select_keypoints(points: np.ndarray, extractor: PatchExtractor, params: Keyp
     return index[extractor.counts(points[index]) >= params.min_points]
 
 
-def sample_keypoints(points: np.ndarray, intensity: np.ndarray, patch: PatchParams, params: KeypointParams) -> np.ndarray:
+def sample_keypoints(points: np.ndarray, intensity: np.ndarray, patch: PatchParams, params: KeypointParams,
+                     extractor: PatchExtractor | None = None) -> np.ndarray:
     """(K, 3) float64 keypoint positions of a scan as the training data samples them, `min_points` counted in
-    the cube of `patch`."""
-    extractor = PatchExtractor(points, intensity, patch)
+    the cube of `patch`; `extractor`: this scan's `PatchExtractor` of `patch` to reuse (its cells, normals)."""
+    extractor = extractor or PatchExtractor(points, intensity, patch)
     return points[select_keypoints(points, extractor, params)].astype(np.float64)

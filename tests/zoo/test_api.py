@@ -1,13 +1,16 @@
 """The public `Descriptor` interface: load, describe, score and match, learned and handcrafted alike."""
 import shutil
 import warnings
+from dataclasses import replace
 
 import numpy as np
 import open3d as o3d
 import pytest
 import torch
 
+import datamodules.patches as patches_module
 from datamodules.errors import DataError
+from datamodules.frames import surface_normals
 from datamodules.keypoints import KeypointParams, select_keypoints
 from datamodules.patches import PatchExtractor, PatchParams, decode
 from datamodules.scans.synthetic.sequence import SyntheticSequence
@@ -47,6 +50,26 @@ def test_load_describes_a_scan_reproducibly_with_the_recorded_definition(run, sc
 def test_sampled_keypoints_are_the_data_pipelines(run, scans):
     d = Descriptor.load(run)
     scan = scans[0]
+    expected = select_keypoints(scan.points, PatchExtractor(scan.points, scan.intensity, d.patch), d.keypoint_params)
+    np.testing.assert_array_equal(d.describe(scan).keypoints, scan.points[expected].astype(np.float64))
+
+
+def test_sampling_and_patches_share_one_estimate_of_the_surface_normals(scans, monkeypatch):
+    d = untrained("resnet8", "hinge", frame="surface")
+    scan = scans[0]
+    calls = []
+
+    def counted(*args):
+        calls.append(args)
+        return surface_normals(*args)
+
+    monkeypatch.setattr(patches_module, "surface_normals", counted)
+    sampled = d.describe(scan)
+    assert len(calls) == 1 and len(sampled) > 50
+    explicit = d.describe(scan, d.sample(scan.points, scan.intensity))
+    np.testing.assert_array_equal(sampled.keypoints, explicit.keypoints)
+    np.testing.assert_array_equal(sampled.descriptors, explicit.descriptors)
+    d.keypoint_params = replace(d.keypoint_params, radius=1.2)  # voxel edges that float32 and float64 split apart
     expected = select_keypoints(scan.points, PatchExtractor(scan.points, scan.intensity, d.patch), d.keypoint_params)
     np.testing.assert_array_equal(d.describe(scan).keypoints, scan.points[expected].astype(np.float64))
 

@@ -32,8 +32,9 @@ def test_a_shipped_model_fits_its_card_and_describes_a_scan(name):
     card = pretrained.card(name)
     d = Descriptor.pretrained(name, precision="fp32")
     assert d.patch == card.patch and list(d.channels) == card.model["data"]["channels"]
-    first = next(p for k, p in d.module.state_dict().items() if p.ndim == 4)  # the first conv's weights
-    assert first.shape[1] == len(card.patch.scales) * len(d.channels) == card.model["in_channels"]
+    first = next(p for k, p in d.module.state_dict().items() if p.ndim == 4)  # the first (tower's) conv's weights
+    towers = d.module.backbone.towers  # towers split the channels among them, one scale each
+    assert first.shape[1] * towers == len(card.patch.scales) * len(d.channels) == card.model["in_channels"]
     scan = SyntheticSequence("hdl64e", seed=3, frames=1)[0]
     f = d.describe(scan, scan.points[::5000])
     assert f.descriptors.shape == (len(f), d.size) and np.isfinite(f.descriptors).all()

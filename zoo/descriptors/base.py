@@ -24,7 +24,7 @@ import torch
 
 from datamodules.errors import DataError
 from datamodules.keypoints import KeypointParams, sample_keypoints
-from datamodules.patches import PatchParams
+from datamodules.patches import PatchExtractor, PatchParams
 from datamodules.scans.scan import Scan, make_scan
 from zoo.descriptors.matching import CANDIDATES, Pairwise, candidate_matches, top_k_matches
 from zoo.descriptors.pretrained import DEFAULT, PREFIX, ModelCard, cards
@@ -165,7 +165,9 @@ class Descriptor(ABC):
         """Descriptors of `keypoints` (K, 3) in the scan's sensor frame; None samples them as the training
         data does (uniform sampling, `min_points` in the cube)."""
         points, intensity = scan_arrays(scan)
-        keys = self.sample(points, intensity) if keypoints is None else check_keypoints(keypoints)
+        extractor = PatchExtractor(points, intensity, self.sampling_patch)  # sampling's cells and normals, reused
+        keys = (sample_keypoints(points, intensity, self.sampling_patch, self.keypoint_params, extractor)
+                if keypoints is None else check_keypoints(keypoints))
         if keypoints is not None and len(keys):
             warn_far(points, keys, max(self.sampling_patch.cubes))
         if keypoints is None and not len(keys):
@@ -173,7 +175,7 @@ class Descriptor(ABC):
             warnings.warn(f"describe: no keypoint of this {len(points)}-point scan has min_points={kp.min_points} "
                           f"points in its {self.sampling_patch.cube_size} m cube; pass keypoints=, or accept "
                           "fewer points per cube, e.g. keypoints={'min_points': 20} when loading", stacklevel=2)
-        descriptors = self._describe(points, intensity, keys) if len(keys) else np.zeros((0, self.size), np.float32)
+        descriptors = self._describe(extractor, keys) if len(keys) else np.zeros((0, self.size), np.float32)
         return Features(keys, np.asarray(descriptors, np.float32), self.identity, self.patch)
 
     def score(self, da: np.ndarray | torch.Tensor, db: np.ndarray | torch.Tensor, block: int = 8192) -> np.ndarray:
@@ -217,8 +219,10 @@ class Descriptor(ABC):
         return sample_keypoints(points, intensity, self.sampling_patch, self.keypoint_params)
 
     @abstractmethod
-    def _describe(self, points: np.ndarray, intensity: np.ndarray, keypoints: np.ndarray) -> np.ndarray:
-        """(K, size) descriptors of K >= 1 keypoints."""
+    def _describe(self, extractor: PatchExtractor, keypoints: np.ndarray) -> np.ndarray:
+        """(K, size) descriptors of K >= 1 keypoints of the scan held by `extractor` (its points and intensity,
+        and the cells and normals built so far for its patch definition, `extractor.params`: implementations
+        that cut patches of another definition build their own)."""
 
     @abstractmethod
     def _score(self, a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:

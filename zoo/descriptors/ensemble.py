@@ -13,6 +13,7 @@ import numpy as np
 import torch
 
 from datamodules.errors import DataError
+from datamodules.patches import PatchExtractor
 from zoo.descriptors.base import Descriptor
 from zoo.descriptors.matching import Pairwise
 
@@ -37,8 +38,8 @@ class Ensemble(Descriptor, kind="ensemble"):
         """Each member's columns of (K, size) descriptors."""
         return [x[:, a:b] for a, b in zip(self.bounds[:-1], self.bounds[1:])]
 
-    def _describe(self, points: np.ndarray, intensity: np.ndarray, keypoints: np.ndarray) -> np.ndarray:
-        return np.concatenate([m._describe(points, intensity, keypoints) for m in self.members], axis=1)
+    def _describe(self, extractor: PatchExtractor, keypoints: np.ndarray) -> np.ndarray:
+        return np.concatenate([m._describe(extractor, keypoints) for m in self.members], axis=1)
 
     def _score(self, a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
         return sum(m._score(x, y).float() for m, x, y in zip(self.members, self.split(a), self.split(b)))

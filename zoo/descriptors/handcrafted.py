@@ -7,7 +7,7 @@ import torch
 
 from datamodules.errors import DataError
 from datamodules.keypoints import KeypointParams, keypoint_params
-from datamodules.patches import PatchParams
+from datamodules.patches import PatchExtractor, PatchParams
 from zoo.descriptors.base import Descriptor
 from zoo.descriptors.matching import Pairwise, euclidean
 from zoo.registry import HANDCRAFTED
@@ -29,8 +29,8 @@ class HandcraftedDescriptor(Descriptor, kind="handcrafted"):
         self.keypoint_params = keypoint_params(keypoints)
         self.sampling_patch = PatchParams(cube_size=self.radius)
 
-    def _describe(self, points: np.ndarray, intensity: np.ndarray, keypoints: np.ndarray) -> np.ndarray:
-        return self.fn(points, keypoints, self.radius)
+    def _describe(self, extractor: PatchExtractor, keypoints: np.ndarray) -> np.ndarray:
+        return self.fn(extractor.points, keypoints, self.radius)
 
     def _score(self, a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
         return -torch.linalg.vector_norm(a - b, dim=1)

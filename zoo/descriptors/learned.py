@@ -115,8 +115,10 @@ class LearnedDescriptor(Descriptor, kind="learned"):
         """uint8 patches (K, 2 x scales, R, R) of the keypoints, with this checkpoint's patch definition."""
         return PatchExtractor(points, intensity, self.patch).patches(keypoints)[0]
 
-    def _describe(self, points: np.ndarray, intensity: np.ndarray, keypoints: np.ndarray) -> np.ndarray:
-        return self.embed_codes(self.patches(points, intensity, keypoints))
+    def _describe(self, extractor: PatchExtractor, keypoints: np.ndarray) -> np.ndarray:
+        if extractor.params != self.patch:
+            extractor = PatchExtractor(extractor.points, extractor.intensity, self.patch)
+        return self.embed_codes(extractor.patches(keypoints)[0])
 
     def _score(self, a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
         return self.module.head.score(a.to(self.device), b.to(self.device)).cpu()
