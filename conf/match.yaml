@@ -26,6 +26,7 @@ inference:              # how a learned model's network runs (null: this machine
   batch: null           # patches per network call
   compile: false        # torch.compile (seconds once)
 truth: null             # a 4x4 file (b's frame -> a's) to report the errors against
+correct: {max_rte: 2.0, max_rre: 5.0}  # with truth=: the result is correct below both errors (m, deg), as zoo.register counts
 out: ${paths.output_dir}
 min_inliers: 12         # fewer RANSAC inliers: not trusted
 min_fitness: 0.3        # a lower ICP fitness (share of b's points within icp_distance of a's): not trusted

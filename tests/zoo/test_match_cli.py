@@ -16,7 +16,7 @@ from datamodules.scans.io import write_bin
 from datamodules.scans.rosbag import write_bag
 from datamodules.scans.synthetic.sequence import SyntheticSequence
 from tests.conftest import REPO
-from zoo.cli.match import descriptor, distrust
+from zoo.cli.match import against, correct, descriptor, distrust
 from zoo.descriptors.base import Matches
 from zoo.registration.motion import RansacParams
 from zoo.registration.pair import SCAN_RANSAC, Registration
@@ -50,6 +50,8 @@ def test_two_files_registered_with_fpfh_give_the_true_motion_and_every_output(dr
     np.testing.assert_allclose(np.loadtxt(run / "transform.txt"), truth, atol=0.05)
     metrics = json.loads((run / "metrics.json").read_text())
     assert metrics["rte_m"] < 0.1 and metrics["inliers"] >= 12 and metrics["fitness"] > 0.5 and metrics["trusted"] == 1
+    assert metrics["correct"] == 1 and "**correct**" in (run / "report.md").read_text()
+    assert "rotation error" in res.stdout and ": correct (correct: under 2 m and 5 deg)" in res.stdout
     rows = list(csv.DictReader(open(run / "matches.csv")))
     assert len(rows) == metrics["matches"] and sum(int(r["inlier"]) for r in rows) == metrics["inliers"]
     assert "registered" in (run / "report.md").read_text() and "translation error" in (run / "report.md").read_text()
@@ -86,6 +88,13 @@ def test_too_few_inliers_or_a_low_fitness_is_not_trusted():
     assert distrust(result(11, 0.9), cfg) == "11 RANSAC inliers of 20 matches, fewer than min_inliers=12"
     assert distrust(result(20, 0.2), cfg).startswith("fitness 0.200 (share of b's points within 1.0 m of a's)")
     assert distrust(result(0, float("nan"), np.full((4, 4), np.nan)), cfg) == "RANSAC found no motion among 20 matches"
+
+
+def test_a_result_off_the_truth_is_reported_wrong_even_when_trusted():
+    cfg = OmegaConf.create({"truth": "truth.txt", "correct": {"max_rte": 2.0, "max_rre": 5.0}})
+    assert correct((1.9, 4.9), cfg) and not correct((9.45, 0.7), cfg) and not correct((0.1, 5.0), cfg)
+    assert against((9.45, 0.7), cfg) == ("against truth.txt: translation error 945.0 cm, rotation error 0.700 deg: "
+                                         "**wrong** (correct: under 2 m and 5 deg)")
 
 
 @pytest.mark.slow

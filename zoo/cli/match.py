@@ -71,6 +71,18 @@ def distrust(r: Registration, cfg: DictConfig) -> str | None:
     return None
 
 
+def correct(errors: tuple[float, float], cfg: DictConfig) -> bool:
+    """Whether translation and rotation errors (m, deg) lie below `cfg.correct`'s bounds."""
+    return errors[0] < cfg.correct.max_rte and errors[1] < cfg.correct.max_rre
+
+
+def against(errors: tuple[float, float], cfg: DictConfig) -> str:
+    """The errors against `cfg.truth` and the verdict, in one line."""
+    verdict = "correct" if correct(errors, cfg) else "wrong"
+    return (f"against {cfg.truth}: translation error {100 * errors[0]:.1f} cm, rotation error {errors[1]:.3f} deg: "
+            f"**{verdict}** (correct: under {cfg.correct.max_rte:g} m and {cfg.correct.max_rre:g} deg)")
+
+
 def report(cfg: DictConfig, name: str, r: Registration, errors: tuple[float, float] | None, problem: str | None
            ) -> tuple[dict[str, float], str]:
     metrics = {"keypoints_a": len(r.keypoints_a), "keypoints_b": len(r.keypoints_b), "matches": len(r.matches),
@@ -86,9 +98,8 @@ def report(cfg: DictConfig, name: str, r: Registration, errors: tuple[float, flo
              "transform (maps b's points into a's frame, `transform.txt`):\n", "```",
              np.array2string(r.transform, precision=5, suppress_small=True), "```\n"]
     if errors is not None:
-        metrics |= {"rte_m": errors[0], "rre_deg": errors[1]}
-        lines.append(f"against {cfg.truth}: translation error {100 * errors[0]:.1f} cm, rotation error "
-                     f"{errors[1]:.3f} deg\n")
+        metrics |= {"rte_m": errors[0], "rre_deg": errors[1], "correct": float(correct(errors, cfg))}
+        lines.append(f"{against(errors, cfg)}\n")
     lines += ["![alignment](alignment.png)\n", "![matches](matches.png)\n"]
     return metrics, "\n".join(lines)
 
@@ -115,6 +126,8 @@ def main(cfg: DictConfig) -> None:
     problem = distrust(r, cfg)
     write_outputs(out, *report(cfg, name, r, errors, problem))
     print(f"outputs written to {out}")
+    if errors is not None:
+        print(against(errors, cfg).replace("**", ""))
     if problem:
         print(f"error: registration not trusted: {problem} (see {out / 'report.md'})", file=sys.stderr)
         sys.exit(1)
