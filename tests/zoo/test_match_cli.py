@@ -51,7 +51,7 @@ def test_two_files_registered_with_fpfh_give_the_true_motion_and_every_output(dr
     metrics = json.loads((run / "metrics.json").read_text())
     assert metrics["rte_m"] < 0.1 and metrics["inliers"] >= 12 and metrics["fitness"] > 0.5 and metrics["trusted"] == 1
     assert metrics["correct"] == 1 and "**correct**" in (run / "report.md").read_text()
-    assert "rotation error" in res.stdout and ": correct (correct: under 2 m and 5 deg)" in res.stdout
+    assert "rotation error" in res.stdout and ": correct (correct is under 2 m and 5 deg)" in res.stdout
     rows = list(csv.DictReader(open(run / "matches.csv")))
     assert len(rows) == metrics["matches"] and sum(int(r["inlier"]) for r in rows) == metrics["inliers"]
     assert "registered" in (run / "report.md").read_text() and "translation error" in (run / "report.md").read_text()
@@ -94,7 +94,7 @@ def test_a_result_off_the_truth_is_reported_wrong_even_when_trusted():
     cfg = OmegaConf.create({"truth": "truth.txt", "correct": {"max_rte": 2.0, "max_rre": 5.0}})
     assert correct((1.9, 4.9), cfg) and not correct((9.45, 0.7), cfg) and not correct((0.1, 5.0), cfg)
     assert against((9.45, 0.7), cfg) == ("against truth.txt: translation error 945.0 cm, rotation error 0.700 deg: "
-                                         "**wrong** (correct: under 2 m and 5 deg)")
+                                         "**wrong** (correct is under 2 m and 5 deg)")
 
 
 @pytest.mark.slow

@@ -80,7 +80,7 @@ def against(errors: tuple[float, float], cfg: DictConfig) -> str:
     """The errors against `cfg.truth` and the verdict, in one line."""
     verdict = "correct" if correct(errors, cfg) else "wrong"
     return (f"against {cfg.truth}: translation error {100 * errors[0]:.1f} cm, rotation error {errors[1]:.3f} deg: "
-            f"**{verdict}** (correct: under {cfg.correct.max_rte:g} m and {cfg.correct.max_rre:g} deg)")
+            f"**{verdict}** (correct is under {cfg.correct.max_rte:g} m and {cfg.correct.max_rre:g} deg)")
 
 
 def report(cfg: DictConfig, name: str, r: Registration, errors: tuple[float, float] | None, problem: str | None
