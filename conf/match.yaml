@@ -26,7 +26,6 @@ inference:              # how a learned model's network runs (null: this machine
   batch: null           # patches per network call
   compile: false        # torch.compile (seconds once)
 truth: null             # a 4x4 file (b's frame -> a's) to report the errors against
-correct: {max_rte: 2.0, max_rre: 5.0}  # with truth=: the result is correct below both errors (m, deg), as zoo.register counts
 out: ${paths.output_dir}
 min_inliers: 12         # fewer RANSAC inliers: not trusted
 min_fitness: 0.3        # a lower ICP fitness (share of b's points within icp_distance of a's): not trusted
@@ -37,6 +36,8 @@ registration:
   icp: true             # refine RANSAC's motion with point-to-plane ICP on the full scans
   icp_voxel: 0.3
   icp_distance: 1.0
+  max_rte: 2.0          # with truth=: correct below this translation error (m) ...
+  max_rre: 5.0          # ... and this rotation error (deg), as zoo.register counts
 ransac:
   threshold: 0.6        # inlier distance (m): about the keypoint sampling leaf
   iterations: 100000

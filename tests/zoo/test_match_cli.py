@@ -19,7 +19,7 @@ from tests.conftest import REPO
 from zoo.cli.match import against, correct, descriptor, distrust
 from zoo.descriptors.base import Matches
 from zoo.registration.motion import RansacParams
-from zoo.registration.pair import SCAN_RANSAC, Registration
+from zoo.registration.pair import SCAN_RANSAC, Registration, RegistrationParams
 
 
 def _match(tmp_path, *args):
@@ -91,9 +91,9 @@ def test_too_few_inliers_or_a_low_fitness_is_not_trusted():
 
 
 def test_a_result_off_the_truth_is_reported_wrong_even_when_trusted():
-    cfg = OmegaConf.create({"truth": "truth.txt", "correct": {"max_rte": 2.0, "max_rre": 5.0}})
-    assert correct((1.9, 4.9), cfg) and not correct((9.45, 0.7), cfg) and not correct((0.1, 5.0), cfg)
-    assert against((9.45, 0.7), cfg) == ("against truth.txt: translation error 945.0 cm, rotation error 0.700 deg: "
+    params = RegistrationParams()
+    assert correct((1.9, 4.9), params) and not correct((9.45, 0.7), params) and not correct((0.1, 5.0), params)
+    assert against((9.45, 0.7), "truth.txt", params) == ("against truth.txt: translation error 945.0 cm, rotation error 0.700 deg: "
                                          "**wrong** (correct is under 2 m and 5 deg)")
 
 

@@ -71,20 +71,20 @@ def distrust(r: Registration, cfg: DictConfig) -> str | None:
     return None
 
 
-def correct(errors: tuple[float, float], cfg: DictConfig) -> bool:
-    """Whether translation and rotation errors (m, deg) lie below `cfg.correct`'s bounds."""
-    return errors[0] < cfg.correct.max_rte and errors[1] < cfg.correct.max_rre
+def correct(errors: tuple[float, float], params: RegistrationParams) -> bool:
+    """Whether translation and rotation errors (m, deg) lie below the success bounds `zoo.register` counts by."""
+    return errors[0] < params.max_rte and errors[1] < params.max_rre
 
 
-def against(errors: tuple[float, float], cfg: DictConfig) -> str:
-    """The errors against `cfg.truth` and the verdict, in one line."""
-    verdict = "correct" if correct(errors, cfg) else "wrong"
-    return (f"against {cfg.truth}: translation error {100 * errors[0]:.1f} cm, rotation error {errors[1]:.3f} deg: "
-            f"**{verdict}** (correct is under {cfg.correct.max_rte:g} m and {cfg.correct.max_rre:g} deg)")
+def against(errors: tuple[float, float], truth: str, params: RegistrationParams) -> str:
+    """The errors against the `truth` file and the verdict, in one line."""
+    verdict = "correct" if correct(errors, params) else "wrong"
+    return (f"against {truth}: translation error {100 * errors[0]:.1f} cm, rotation error {errors[1]:.3f} deg: "
+            f"**{verdict}** (correct is under {params.max_rte:g} m and {params.max_rre:g} deg)")
 
 
-def report(cfg: DictConfig, name: str, r: Registration, errors: tuple[float, float] | None, problem: str | None
-           ) -> tuple[dict[str, float], str]:
+def report(cfg: DictConfig, params: RegistrationParams, name: str, r: Registration,
+           errors: tuple[float, float] | None, problem: str | None) -> tuple[dict[str, float], str]:
     metrics = {"keypoints_a": len(r.keypoints_a), "keypoints_b": len(r.keypoints_b), "matches": len(r.matches),
                "inliers": int(r.inliers.sum()), "fitness": r.fitness, "rmse": r.rmse, "trusted": float(problem is None),
                **{f"seconds/{k}": v for k, v in r.timings.items()}, "seconds": r.seconds}
@@ -98,8 +98,8 @@ def report(cfg: DictConfig, name: str, r: Registration, errors: tuple[float, flo
              "transform (maps b's points into a's frame, `transform.txt`):\n", "```",
              np.array2string(r.transform, precision=5, suppress_small=True), "```\n"]
     if errors is not None:
-        metrics |= {"rte_m": errors[0], "rre_deg": errors[1], "correct": float(correct(errors, cfg))}
-        lines.append(f"{against(errors, cfg)}\n")
+        metrics |= {"rte_m": errors[0], "rre_deg": errors[1], "correct": float(correct(errors, params))}
+        lines.append(f"{against(errors, cfg.truth, params)}\n")
     lines += ["![alignment](alignment.png)\n", "![matches](matches.png)\n"]
     return metrics, "\n".join(lines)
 
@@ -124,10 +124,10 @@ def main(cfg: DictConfig) -> None:
     matches_figure(a.points, b.points, r.target, r.source, r.inliers,
                    f"{len(r.matches)} matches, {r.inliers.sum()} RANSAC inliers").savefig(out / "matches.png", dpi=90)
     problem = distrust(r, cfg)
-    write_outputs(out, *report(cfg, name, r, errors, problem))
+    write_outputs(out, *report(cfg, params, name, r, errors, problem))
     print(f"outputs written to {out}")
     if errors is not None:
-        print(against(errors, cfg).replace("**", ""))
+        print(against(errors, cfg.truth, params).replace("**", ""))
     if problem:
         print(f"error: registration not trusted: {problem} (see {out / 'report.md'})", file=sys.stderr)
         sys.exit(1)
