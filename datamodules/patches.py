@@ -3,7 +3,8 @@
 A patch is the cube of edge `cube_size` centred on a keypoint, split into `resolution` x `resolution` x 1
 voxels along (right, up); the single voxel layer spans the whole cube along the depth axis.
 Frames (`frame`, `datamodules.frames`): depth = a horizontal direction per keypoint — `view` the bearing
-from the sensor, `sensor` the sensor's x axis, `surface` the local surface's own; up = sensor z; right =
+from the sensor, `sensor` the sensor's x axis, `surface` the local surface's own, `scene` the scan's dominant
+wall direction; `turns` quarter turns of it on request (`PatchExtractor`); up = sensor z; right =
 depth x up, the right of a viewer looking along depth (so the patch shows the surface unmirrored, as seen
 from its front).
 Row 0 is the top of the cube, column 0 its left (-right) side.
@@ -40,7 +41,8 @@ import numba
 import numpy as np
 
 from datamodules.errors import DataError
-from datamodules.frames import FRAMES, NORMAL_VOXEL, surface_directions, surface_normals, view_directions
+from datamodules.frames import (FRAMES, NORMAL_VOXEL, quarter_turns, scene_direction, surface_directions,
+                                surface_normals, view_directions)
 from datamodules.params import number_tuple
 
 CHANNELS = ("depth", "intensity")
@@ -141,8 +143,10 @@ class _Cells:
 class PatchExtractor:
     """Per-scan structure answering patch and point-count queries for many keypoints at once."""
 
-    def __init__(self, points: np.ndarray, intensity: np.ndarray, params: PatchParams):
-        self.params = params
+    def __init__(self, points: np.ndarray, intensity: np.ndarray, params: PatchParams, turns: int = 0):
+        """`turns`: quarter turns (counter-clockwise about z) added to every patch's frame; a cube's point count
+        does not change with them."""
+        self.params, self.turns = params, turns
         self.points = np.asarray(points, np.float64)
         self.intensity = np.asarray(intensity, np.float64)
         self._cells: dict[float, _Cells] = {}
@@ -155,16 +159,34 @@ class PatchExtractor:
 
     def directions(self, keypoints: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(K, 2) depth directions of the keypoints' patches in the patch frame, and (K,) whether the frame is
-        defined there (always, except `surface` where it falls back to `view`)."""
+        defined there (always for `view` and `sensor`; `surface` falls back to `view`, `scene` to `sensor`)."""
         keypoints = np.asarray(keypoints, np.float64).reshape(-1, 3)
         frame = self.params.frame
-        if frame == "surface":
-            if self._normals is None:
-                self._normals = surface_normals(self.points, self.params.cube_size * NORMAL_VOXEL)
-            return surface_directions(*self._normals, keypoints, self.params.cube_size / 2)
         if frame == "view":
-            return view_directions(keypoints), np.ones(len(keypoints), bool)
-        return np.tile([1.0, 0.0], (len(keypoints), 1)), np.ones(len(keypoints), bool)
+            directions, defined = view_directions(keypoints), np.ones(len(keypoints), bool)
+        elif frame == "sensor":
+            directions, defined = np.tile([1.0, 0.0], (len(keypoints), 1)), np.ones(len(keypoints), bool)
+        elif frame == "surface":
+            directions, defined = surface_directions(*self.normals, keypoints, self.params.cube_size / 2)
+        else:
+            direction, known = scene_direction(self.normals[1])
+            directions, defined = np.tile(direction, (len(keypoints), 1)), np.full(len(keypoints), known)
+        return quarter_turns(directions, self.turns), defined
+
+    def turned(self, turns: int) -> PatchExtractor:
+        """This extractor at another number of quarter turns, sharing the cells and normals built so far."""
+        other = PatchExtractor(self.points, self.intensity, self.params, turns)
+        other._cells = self._cells
+        if self.params.frame in ("surface", "scene"):
+            other._normals = self.normals
+        return other
+
+    @property
+    def normals(self) -> tuple[np.ndarray, np.ndarray]:
+        """The scan thinned for normals and its normals (`frames.surface_normals`), estimated once."""
+        if self._normals is None:
+            self._normals = surface_normals(self.points, self.params.cube_size * NORMAL_VOXEL)
+        return self._normals
 
     def patches(self, keypoints: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """uint8 patches (K, 2 x scales, R, R) — channels (depth, intensity) per scale, 0 = empty — and

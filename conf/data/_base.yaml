@@ -27,7 +27,7 @@ tracks:
 patch:
   cube_size: 1.6       # edge of the cube (m), the paper's neighbourhood radius
   resolution: 64
-  frame: view          # view | sensor | surface (datamodules/frames.py)
+  frame: view          # view | sensor | surface | scene (datamodules/frames.py)
   grid_factor: 1.0     # pre-aggregation cells per patch voxel and axis (finer = closer to exact); 0 = exact
   scales: [1.0, 2.5]   # cube edges as multiples of cube_size, (depth, intensity) each: the paper's 1.6 m and a 4 m cube
 augment:               # training patches only, at load time (datamodules/augment.py); all 0 = off

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from datamodules.frames import surface_directions, surface_normals, view_directions
+from datamodules.frames import scene_direction, surface_directions, surface_normals, view_directions
 from datamodules.patches import PatchExtractor, PatchParams
 from datamodules.scans.synthetic.sequence import SyntheticSequence
 
@@ -83,3 +83,60 @@ def test_patches_of_a_turned_scan_are_the_same_in_the_surface_frame_not_in_the_s
         overlap[frame] = _overlap(a, b).mean()
     # measured: surface 0.93 (37 degrees) and 0.98 (90), sensor 0.42 and 0.38
     assert overlap["surface"] > 0.85 and overlap["sensor"] < 0.6
+
+
+def _walls(azimuth: float) -> np.ndarray:
+    """Points of two long walls at right angles, their normals at `azimuth` and `azimuth` + 90 deg (sensor frame),
+    standing 8 m and 11 m from the sensor, with flat ground between them, on a 10 cm grid."""
+    s, z = np.meshgrid(np.arange(-15.0, 15.0, 0.1), np.arange(-1.7, 3.0, 0.1))
+    s, z = s.ravel(), z.ravel()
+    parts = []
+    for angle, distance in ((azimuth, 8.0), (azimuth + 90.0, 11.0)):
+        n = np.array([np.cos(np.deg2rad(angle)), np.sin(np.deg2rad(angle))])
+        along = np.array([-n[1], n[0]])
+        parts.append(np.c_[(distance * n + s[:, None] * along), z])
+    gx, gy = np.meshgrid(np.arange(-8.0, 8.0, 0.1), np.arange(-8.0, 8.0, 0.1))
+    parts.append(np.c_[gx.ravel(), gy.ravel(), np.full(gx.size, -1.7)])
+    return np.concatenate(parts)
+
+
+@pytest.mark.parametrize("azimuth", [20.0, 70.0, -100.0, 170.0])
+def test_the_scene_frame_is_the_wall_direction_nearest_the_sensor_x_axis(azimuth):
+    normals = surface_normals(_walls(azimuth), 0.2)[1]
+    direction, defined = scene_direction(normals)
+    expected = np.deg2rad((azimuth + 45.0) % 90.0 - 45.0)  # of the four wall directions, the one within 45 deg of x
+    assert defined
+    np.testing.assert_allclose(direction, [np.cos(expected), np.sin(expected)], atol=np.deg2rad(0.5))
+
+
+def test_without_walls_the_scene_frame_is_undefined_and_the_sensor_axis_stands_in():
+    gx, gy = np.meshgrid(np.arange(-20.0, 20.0, 0.1), np.arange(-20.0, 20.0, 0.1))
+    ground = np.c_[gx.ravel(), gy.ravel(), np.full(gx.size, -1.7)]
+    direction, defined = scene_direction(surface_normals(ground, 0.2)[1])
+    assert not defined
+    np.testing.assert_array_equal(direction, [1.0, 0.0])
+    # Wall normals in every direction (a round tower seen from inside): no peak holds a quarter of them.
+    angle = np.deg2rad(np.arange(0.0, 360.0, 0.2))
+    z = np.arange(-1.7, 3.0, 0.1)
+    ring = np.c_[np.repeat(10 * np.cos(angle), len(z)), np.repeat(10 * np.sin(angle), len(z)), np.tile(z, len(angle))]
+    assert not scene_direction(surface_normals(ring, 0.2)[1])[1]
+
+
+@pytest.mark.parametrize("degrees", [37.0, 90.0, -128.0])
+def test_a_turned_scan_has_the_same_scene_patches_at_one_quarter_turn(scan, degrees):
+    rot = _yaw(degrees)
+    keys = scan.points[::300].astype(np.float64)
+    params = PatchParams(cube_size=1.6, frame="scene", grid_factor=0)
+    a = PatchExtractor(scan.points, scan.intensity, params)
+    da, defined = a.directions(keys)
+    assert defined.all()
+    turned = PatchExtractor(scan.points @ rot.T, scan.intensity, params)
+    # This scan's walls run within a degree of its x axis, so the turned scan's chosen direction is the turned
+    # one less the quarter turns nearest the yaw.
+    turn = int((degrees + 45.0) // 90.0) % 4
+    db = turned.turned(turn).directions(keys @ rot.T)[0]
+    assert (_angle(da @ rot[:2, :2].T, db) < 0.5).all()
+    overlap = _overlap(a.patches(keys)[0], turned.turned(turn).patches(keys @ rot.T)[0]).mean()
+    other = _overlap(a.patches(keys)[0], turned.turned(turn + 1).patches(keys @ rot.T)[0]).mean()
+    # measured: 0.998 at the right quarter turn, 0.38-0.46 at the others
+    assert overlap > 0.95 and other < 0.6

@@ -10,7 +10,7 @@ from scipy.spatial.transform import Rotation
 from datamodules.errors import DataError
 from datamodules.scans.scan import Scan
 from datamodules.scans.synthetic.sequence import SyntheticSequence
-from tests.conftest import REPO
+from tests.conftest import REPO, untrained
 from zoo import Descriptor
 from zoo.evaluation.registration import distant_pairs, register_pair, turned
 from zoo.registration.motion import RansacParams
@@ -58,11 +58,30 @@ def test_a_turned_scan_keeps_its_world_points_and_a_known_yaw_is_registered():
     assert r.success(RegistrationParams()) and r.rre < 0.5
 
 
+@pytest.mark.parametrize("degrees", [130.0, -70.0])
+def test_a_scene_frame_model_finds_the_quarter_turn_of_a_turned_scan(degrees):
+    a = SyntheticSequence("hdl64e", seed=4, frames=1)[0]
+    b = turned(a, np.deg2rad(degrees))
+    truth = np.linalg.inv(a.pose) @ b.pose
+    keys = a.points[::400].astype(np.float64)
+    # Untrained weights: the same patches give the same descriptors, so only the right quarter turn registers.
+    d = untrained("resnet8", "hinge", frame="scene")
+    r = register_pair(d, a, b, (keys, keys @ truth[:3, :3]), truth, RansacParams(threshold=0.1),
+                      RegistrationParams(icp=False))
+    assert r.success(RegistrationParams()) and r.rre < 0.5 and r.inliers == r.matches
+    assert r.turn == int((degrees + 45.0) // 90.0) % 4  # this scan's walls run within a degree of its x axis
+    one = register_pair(d, a, b, (keys, keys @ truth[:3, :3]), truth, RansacParams(threshold=0.1),
+                        RegistrationParams(icp=False, turns=1))  # b's frame as chosen, a quarter turn off
+    assert one.turn == 0 and one.inliers < 0.1 * r.inliers
+
+
 def test_bad_values_and_pairs_that_do_not_exist(tmp_path):
     with pytest.raises(DataError, match=r"registration.icp_voxel=0: must be > 0 \(m\)"):
         RegistrationParams(icp_voxel=0)
     with pytest.raises(DataError, match="registration.top_k=0: must be >= 1"):
         RegistrationParams(top_k=0)
+    with pytest.raises(DataError, match=r"registration.turns=0: must be 1, 2, 3 or 4"):
+        RegistrationParams(turns=0)
     res = subprocess.run([sys.executable, "-m", "zoo.register", "data.source.frames=5", "data.sequences.test=[3]",
                           f"hydra.run.dir={tmp_path}"], cwd=REPO, capture_output=True, text=True, timeout=300)
     assert res.returncode == 2 and "no two frames of the test sequences are that far apart" in res.stderr

@@ -161,9 +161,18 @@ class Descriptor(ABC):
         `describe(scan)` uses (default: `KeypointParams()`, the default data config's)."""
         return Descriptor.kinds["handcrafted"](name, radius, keypoints)
 
-    def describe(self, scan: ScanLike, keypoints: np.ndarray | None = None) -> Features:
+    def describe(self, scan: ScanLike, keypoints: np.ndarray | None = None, turns: int = 0) -> Features:
         """Descriptors of `keypoints` (K, 3) in the scan's sensor frame; None samples them as the training
-        data does (uniform sampling, `min_points` in the cube)."""
+        data does (uniform sampling, `min_points` in the cube). `turns`: quarter turns added to the patch frame
+        (a `scene`-frame model's frame is defined up to one; see `describe_turns`); handcrafted descriptors
+        ignore it."""
+        return self.describe_turns(scan, keypoints, (turns,))[0]
+
+    def describe_turns(self, scan: ScanLike, keypoints: np.ndarray | None = None, turns: Sequence[int] = range(4)
+                       ) -> list[Features]:
+        """`describe` at each of `turns`, the keypoints sampled and the scan's cells and normals built once.
+        The scene frame of a scan turned by any yaw equals the unturned scan's at one of four quarter turns, so
+        describing one scan of a pair at all four and keeping the one that registers finds their headings."""
         points, intensity = scan_arrays(scan)
         extractor = PatchExtractor(points, intensity, self.sampling_patch)  # sampling's cells and normals, reused
         keys = (sample_keypoints(points, intensity, self.sampling_patch, self.keypoint_params, extractor)
@@ -174,9 +183,13 @@ class Descriptor(ABC):
             kp = self.keypoint_params
             warnings.warn(f"describe: no keypoint of this {len(points)}-point scan has min_points={kp.min_points} "
                           f"points in its {self.sampling_patch.cube_size} m cube; pass keypoints=, or accept "
-                          "fewer points per cube, e.g. keypoints={'min_points': 20} when loading", stacklevel=2)
-        descriptors = self._describe(extractor, keys) if len(keys) else np.zeros((0, self.size), np.float32)
-        return Features(keys, np.asarray(descriptors, np.float32), self.identity, self.patch)
+                          "fewer points per cube, e.g. keypoints={'min_points': 20} when loading", stacklevel=3)
+        out = []
+        for turn in turns:
+            descriptors = (self._describe(extractor.turned(turn), keys) if len(keys)
+                           else np.zeros((0, self.size), np.float32))
+            out.append(Features(keys, np.asarray(descriptors, np.float32), self.identity, self.patch))
+        return out
 
     def score(self, da: np.ndarray | torch.Tensor, db: np.ndarray | torch.Tensor, block: int = 8192) -> np.ndarray:
         """(K,) scores of row i of `da` with row i of `db` (higher = more alike)."""

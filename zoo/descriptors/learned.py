@@ -117,7 +117,7 @@ class LearnedDescriptor(Descriptor, kind="learned"):
 
     def _describe(self, extractor: PatchExtractor, keypoints: np.ndarray) -> np.ndarray:
         if extractor.params != self.patch:
-            extractor = PatchExtractor(extractor.points, extractor.intensity, self.patch)
+            extractor = PatchExtractor(extractor.points, extractor.intensity, self.patch, extractor.turns)
         return self.embed_codes(extractor.patches(keypoints)[0])
 
     def _score(self, a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:

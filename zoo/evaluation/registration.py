@@ -38,7 +38,8 @@ def turned(scan: Scan, yaw: float) -> Scan:
 @dataclass(frozen=True)
 class PairResult:
     """One scan pair registered by one descriptor: errors (m, deg), correspondences, those that the true
-    motion brings within the RANSAC threshold of each other (`true_matches`), RANSAC inliers, seconds."""
+    motion brings within the RANSAC threshold of each other (`true_matches`), RANSAC inliers, seconds, and the
+    quarter turn of b's patch frame that registered (`Registration.turn`)."""
 
     rte: float
     rre: float
@@ -46,6 +47,7 @@ class PairResult:
     true_matches: int
     inliers: int
     seconds: float
+    turn: int = 0
 
     def success(self, params: RegistrationParams) -> bool:
         return bool(self.rte < params.max_rte and self.rre < params.max_rre)
@@ -58,4 +60,4 @@ def register_pair(d: Descriptor, a: Scan, b: Scan, keys: tuple[np.ndarray, np.nd
     r = register(d, a, b, keys, ransac_params, params)
     t_e, r_e = motion_errors(r.transform, truth)
     true = int(within(truth, r.source, r.target, ransac_params.threshold).sum())
-    return PairResult(t_e, float(np.degrees(r_e)), len(r.matches), true, int(r.inliers.sum()), r.seconds)
+    return PairResult(t_e, float(np.degrees(r_e)), len(r.matches), true, int(r.inliers.sum()), r.seconds, r.turn)

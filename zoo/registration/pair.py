@@ -28,6 +28,8 @@ class RegistrationParams:
     max_rte: float = 2.0         # success: translation error below (m) ...
     max_rre: float = 5.0         # ... and rotation error below (deg)
     exact: bool | None = None    # match over all pairs (True), over candidates (False); None: the descriptor's way
+    turns: int = 4               # a scene-frame model describes b at this many quarter turns, keeps the one with
+                                 # the most RANSAC inliers (4: any heading; 1: headings agree within 45 deg)
 
     def __post_init__(self) -> None:
         for key in ("min_distance", "icp_voxel", "icp_distance"):
@@ -35,6 +37,8 @@ class RegistrationParams:
                 raise DataError(f"registration.{key}={getattr(self, key)}: must be > 0 (m)")
         if self.top_k < 1:
             raise DataError(f"registration.top_k={self.top_k}: must be >= 1")
+        if self.turns not in (1, 2, 3, 4):
+            raise DataError(f"registration.turns={self.turns}: must be 1, 2, 3 or 4 (quarter turns tried)")
 
 
 @dataclass(frozen=True)
@@ -44,7 +48,8 @@ class Registration:
     into `keypoints_b`) with keypoints of a (`matches.b` into `keypoints_a`); `inliers` marks the matches
     within the RANSAC threshold after RANSAC's motion. `fitness` and `rmse`: the share of b's downsampled
     points within `icp_distance` of a's after `transform`, and their RMS distance (NaN without a motion).
-    `timings`: seconds per stage."""
+    `timings`: seconds per stage. `turn`: the quarter turn of b's patch frame that registered (0 but for
+    scene-frame models)."""
 
     transform: np.ndarray
     ransac_transform: np.ndarray
@@ -55,6 +60,7 @@ class Registration:
     fitness: float
     rmse: float
     timings: dict[str, float]
+    turn: int = 0
 
     @property
     def source(self) -> np.ndarray:
@@ -107,20 +113,26 @@ SCAN_RANSAC = RansacParams(threshold=0.6, edge_length=0.9, distance_check=True)
 def register(d: Descriptor, a: Scan, b: Scan, keys: tuple[np.ndarray, np.ndarray] | None = None,
              ransac_params: RansacParams | None = None, params: RegistrationParams | None = None) -> Registration:
     """Register scan b (the source) onto scan a with descriptor `d`, at the keypoints `keys` of a and b
-    (None: sampled as `d` samples them); `ransac_params` None: `SCAN_RANSAC`, as `zoo.match` uses."""
+    (None: sampled as `d` samples them); `ransac_params` None: `SCAN_RANSAC`, as `zoo.match` uses. A scene-frame
+    model tries `params.turns` quarter turns of b's frame (`Descriptor.describe_turns`)."""
     ransac_params, params = ransac_params or SCAN_RANSAC, params or RegistrationParams()
-    timings = {}
+    turns = params.turns if d.patch is not None and d.patch.frame == "scene" else 1
+    timings = dict.fromkeys(("describe", "match", "ransac"), 0.0)
     start = time.perf_counter()
     fa = d.describe(a, None if keys is None else keys[0])
-    fb = d.describe(b, None if keys is None else keys[1])
+    fbs = d.describe_turns(b, None if keys is None else keys[1], range(turns))
     timings["describe"] = time.perf_counter() - start
-    start = time.perf_counter()
-    m = d.match(fb, fa, mutual=params.mutual, top_k=params.top_k, exact=params.exact)
-    timings["match"] = time.perf_counter() - start
-    start = time.perf_counter()
-    coarse, inliers = ransac(fb.keypoints[m.a], fa.keypoints[m.b], ransac_params)
-    timings["ransac"] = time.perf_counter() - start
+    tries = []
+    for fb in fbs:
+        start = time.perf_counter()
+        m = d.match(fb, fa, mutual=params.mutual, top_k=params.top_k, exact=params.exact)
+        timings["match"] += time.perf_counter() - start
+        start = time.perf_counter()
+        tries.append((m, *ransac(fb.keypoints[m.a], fa.keypoints[m.b], ransac_params)))
+        timings["ransac"] += time.perf_counter() - start
+    turn = max(range(turns), key=lambda t: int(tries[t][2].sum()))
+    m, coarse, inliers = tries[turn]
     start = time.perf_counter()
     motion, fitness, rmse = refine(a, b, coarse, params, icp=params.icp)
     timings["icp" if params.icp else "fitness"] = time.perf_counter() - start
-    return Registration(motion, coarse, fa.keypoints, fb.keypoints, m, inliers, fitness, rmse, timings)
+    return Registration(motion, coarse, fa.keypoints, fbs[turn].keypoints, m, inliers, fitness, rmse, timings, turn)
