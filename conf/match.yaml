@@ -33,7 +33,7 @@ registration:
   mutual: true          # keep a match only if each side is among the other's top_k best
   top_k: 1
   exact: null           # true: all pairs through a learned metric (minutes); false: candidates; null: the model's way
-  turns: 4             # scene-frame models: quarter turns of b's patch frame tried (4: any heading)
+  turns: 4              # scene-frame models: quarter turns of b's patch frame tried (4: any heading)
   icp: true             # refine RANSAC's motion with point-to-plane ICP on the full scans
   icp_voxel: 0.3
   icp_distance: 1.0

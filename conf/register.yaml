@@ -18,7 +18,7 @@ registration:
   mutual: true         # keep a match only if each side is among the other's top_k best
   top_k: 1             # matches per source keypoint
   exact: null          # true: all pairs through a learned metric (minutes a pair); false: candidates; null: as the model
-  turns: 4            # scene-frame models: quarter turns of b's patch frame tried (4: any heading)
+  turns: 4             # scene-frame models: quarter turns of b's patch frame tried (4: any heading)
   icp: true            # refine RANSAC's motion with point-to-plane ICP
   icp_voxel: 0.3
   icp_distance: 1.0

@@ -174,7 +174,8 @@ class PatchExtractor:
         return quarter_turns(directions, self.turns), defined
 
     def turned(self, turns: int) -> PatchExtractor:
-        """This extractor at another number of quarter turns, sharing the cells and normals built so far."""
+        """This extractor at another number of quarter turns, sharing its cells and (surface and scene frames)
+        its normals."""
         other = PatchExtractor(self.points, self.intensity, self.params, turns)
         other._cells = self._cells
         if self.params.frame in ("surface", "scene"):

@@ -7,6 +7,7 @@ import sys
 import pytest
 
 from tests.conftest import REPO, SHORT, TINY_DATA
+from zoo.descriptors.pretrained import DEFAULT
 
 
 @pytest.mark.slow
@@ -36,4 +37,4 @@ def test_the_installed_wheel_trains_evaluates_and_describes(tmp_path):
               ".descriptors.shape[1])")
     assert out.strip() == "256"
     out = run("-c", "from zoo import Descriptor; d = Descriptor.pretrained(); print(d.identity, d.size)")
-    assert "@pretrained:wide:" in out  # the shipped weights travel inside the wheel
+    assert f"@pretrained:{DEFAULT}:" in out  # the shipped weights travel inside the wheel

@@ -297,3 +297,25 @@ def test_keypoints_far_from_every_scan_point_are_warned_about(scans):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         d.describe(scan, scan.points[:4])
+
+
+def test_describe_turns_gives_describe_at_each_turn_from_one_estimate_of_the_normals(scans, monkeypatch):
+    d = untrained("resnet8", "hinge", frame="scene")
+    scan = scans[0]
+    calls = []
+
+    def counted(*args):
+        calls.append(args)
+        return surface_normals(*args)
+
+    monkeypatch.setattr(patches_module, "surface_normals", counted)
+    turned = d.describe_turns(scan, turns=[0, 1, -1, 3])
+    assert len(calls) == 1
+    np.testing.assert_array_equal(turned[2].descriptors, turned[3].descriptors)  # -1 and 3 quarter turns alike
+    for turns, f in ((0, turned[0]), (1, turned[1])):
+        np.testing.assert_array_equal(d.describe(scan, turns=turns).descriptors, f.descriptors)
+    assert not np.allclose(turned[0].descriptors, turned[1].descriptors)
+    fpfh = Descriptor.handcrafted("fpfh", radius=1.6)
+    keys = turned[0].keypoints[:20]
+    a, b = fpfh.describe_turns(scan, keys, turns=[0, 1])
+    assert a is b  # a handcrafted descriptor has no patch frame: described once

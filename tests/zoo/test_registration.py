@@ -69,10 +69,10 @@ def test_a_scene_frame_model_finds_the_quarter_turn_of_a_turned_scan(degrees):
     r = register_pair(d, a, b, (keys, keys @ truth[:3, :3]), truth, RansacParams(threshold=0.1),
                       RegistrationParams(icp=False))
     assert r.success(RegistrationParams()) and r.rre < 0.5 and r.inliers == r.matches
-    assert r.turn == int((degrees + 45.0) // 90.0) % 4  # this scan's walls run within a degree of its x axis
+    assert r.turn == int((degrees + 45.0) // 90.0)  # this scan's walls run within a degree of its x axis
     one = register_pair(d, a, b, (keys, keys @ truth[:3, :3]), truth, RansacParams(threshold=0.1),
                         RegistrationParams(icp=False, turns=1))  # b's frame as chosen, a quarter turn off
-    assert one.turn == 0 and one.inliers < 0.1 * r.inliers
+    assert one.inliers < 0.1 * r.inliers
 
 
 def test_bad_values_and_pairs_that_do_not_exist(tmp_path):

@@ -87,7 +87,7 @@ def report(cfg: DictConfig, params: RegistrationParams, name: str, r: Registrati
            errors: tuple[float, float] | None, problem: str | None) -> tuple[dict[str, float], str]:
     metrics = {"keypoints_a": len(r.keypoints_a), "keypoints_b": len(r.keypoints_b), "matches": len(r.matches),
                "inliers": int(r.inliers.sum()), "fitness": r.fitness, "rmse": r.rmse, "trusted": float(problem is None),
-               **{f"seconds/{k}": v for k, v in r.timings.items()}, "seconds": r.seconds}
+               "turn": r.turn, **{f"seconds/{k}": v for k, v in r.timings.items()}, "seconds": r.seconds}
     lines = [f"# {cfg.a} [{cfg.a_index}] <- {cfg.b} [{cfg.b_index}]\n", f"descriptor: {name}\n",
              f"**{'not trusted: ' + problem if problem else 'registered'}**\n",
              "| keypoints a / b | matches | RANSAC inliers | ICP fitness | ICP RMSE (m) | seconds |",
@@ -95,6 +95,8 @@ def report(cfg: DictConfig, params: RegistrationParams, name: str, r: Registrati
              f"| {len(r.keypoints_a)} / {len(r.keypoints_b)} | {len(r.matches)} | {r.inliers.sum()} | "
              f"{r.fitness:.3f} | {r.rmse:.3f} | {r.seconds:.1f} |\n",
              "seconds by stage: " + ", ".join(f"{k} {v:.2f}" for k, v in r.timings.items()) + "\n",
+             *([f"b's scene frame registered turned by {r.turn:+d} quarter turn(s) counter-clockwise "
+                "(of registration.turns tried)\n"] if r.turn else []),
              "transform (maps b's points into a's frame, `transform.txt`):\n", "```",
              np.array2string(r.transform, precision=5, suppress_small=True), "```\n"]
     if errors is not None:

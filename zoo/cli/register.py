@@ -72,11 +72,11 @@ def main(cfg: DictConfig) -> None:
     with open(run_dir / "results.csv", "w", newline="") as f:
         writer = csv.writer(f)
         writer.writerow(["method", "sequence", "frame_a", "frame_b", "rte_m", "rre_deg", "success", "matches",
-                         "true_matches", "inliers", "seconds"])
+                         "true_matches", "inliers", "seconds", "turn"])
         for name, res in results.items():
             for (seq, i, j), r in zip(pairs, res):
                 writer.writerow([name, seq.name, i, j, f"{r.rte:.4f}", f"{r.rre:.4f}", int(r.success(params)),
-                                 r.matches, r.true_matches, r.inliers, f"{r.seconds:.3f}"])
+                                 r.matches, r.true_matches, r.inliers, f"{r.seconds:.3f}", r.turn])
     table = "\n".join(f"| {n} | {100 * s['recall']:.1f} | {s['rte_cm']:.1f} | {s['rre_deg']:.2f} | "
                       f"{s['matches']:.1f} | {s['true_matches']:.1f} | {s['inliers']:.1f} | "
                       f"{s['seconds_per_pair']:.2f} |" for n, s in rows)

@@ -71,7 +71,7 @@ def scan_arrays(scan: ScanLike) -> tuple[np.ndarray, np.ndarray]:
         if "intensity" in scan.point:
             intensity = scan.point.intensity.numpy()
         else:
-            warnings.warn("describe: the point cloud has no 'intensity' attribute; using 0", stacklevel=3)
+            warnings.warn("describe: the point cloud has no 'intensity' attribute; using 0", stacklevel=4)
             intensity = np.zeros(len(points), np.float32)
     elif isinstance(scan, tuple) and len(scan) == 2:
         points, intensity = np.asarray(scan[0]), np.asarray(scan[1])
@@ -102,7 +102,7 @@ def warn_far(points: np.ndarray, keypoints: np.ndarray, margin: float) -> None:
     if far.any():
         warnings.warn(f"describe: {far.sum()} of {len(keypoints)} keypoints lie more than {margin:g} m outside the "
                       f"scan's extent (up to {outside.max():.1f} m): they describe empty space; give keypoints in "
-                      "the scan's sensor frame, on its points", stacklevel=3)
+                      "the scan's sensor frame, on its points", stacklevel=4)
 
 
 class Descriptor(ABC):
@@ -166,13 +166,17 @@ class Descriptor(ABC):
         data does (uniform sampling, `min_points` in the cube). `turns`: quarter turns added to the patch frame
         (a `scene`-frame model's frame is defined up to one; see `describe_turns`); handcrafted descriptors
         ignore it."""
-        return self.describe_turns(scan, keypoints, (turns,))[0]
+        return self._features(scan, keypoints, (turns,))[0]
 
     def describe_turns(self, scan: ScanLike, keypoints: np.ndarray | None = None, turns: Sequence[int] = range(4)
                        ) -> list[Features]:
-        """`describe` at each of `turns`, the keypoints sampled and the scan's cells and normals built once.
-        The scene frame of a scan turned by any yaw equals the unturned scan's at one of four quarter turns, so
-        describing one scan of a pair at all four and keeping the one that registers finds their headings."""
+        """`describe` at each of `turns`, the keypoints sampled and the scan's cells and normals built once (an
+        ensemble member of another patch definition builds its own). The scene frame of a scan turned by any
+        yaw equals the unturned scan's at one of four quarter turns, so describing one scan of a pair at all
+        four and keeping the one that registers finds their headings."""
+        return self._features(scan, keypoints, turns)
+
+    def _features(self, scan: ScanLike, keypoints: np.ndarray | None, turns: Sequence[int]) -> list[Features]:
         points, intensity = scan_arrays(scan)
         extractor = PatchExtractor(points, intensity, self.sampling_patch)  # sampling's cells and normals, reused
         keys = (sample_keypoints(points, intensity, self.sampling_patch, self.keypoint_params, extractor)
@@ -184,12 +188,15 @@ class Descriptor(ABC):
             warnings.warn(f"describe: no keypoint of this {len(points)}-point scan has min_points={kp.min_points} "
                           f"points in its {self.sampling_patch.cube_size} m cube; pass keypoints=, or accept "
                           "fewer points per cube, e.g. keypoints={'min_points': 20} when loading", stacklevel=3)
-        out = []
-        for turn in turns:
+
+        def at(turn: int) -> Features:
             descriptors = (self._describe(extractor.turned(turn), keys) if len(keys)
                            else np.zeros((0, self.size), np.float32))
-            out.append(Features(keys, np.asarray(descriptors, np.float32), self.identity, self.patch))
-        return out
+            return Features(keys, np.asarray(descriptors, np.float32), self.identity, self.patch)
+
+        distinct = [t % 4 if self.patch is not None else 0 for t in turns]  # handcrafted: no patch frame to turn
+        described = {t: at(t) for t in dict.fromkeys(distinct)}
+        return [described[t] for t in distinct]
 
     def score(self, da: np.ndarray | torch.Tensor, db: np.ndarray | torch.Tensor, block: int = 8192) -> np.ndarray:
         """(K,) scores of row i of `da` with row i of `db` (higher = more alike)."""

@@ -24,7 +24,7 @@ from zoo.models.module import DescriptorModule
 
 WEIGHTS = Path(__file__).resolve().parents[1] / "weights"
 PREFIX = "pretrained:"
-DEFAULT = "wide"
+DEFAULT = "scene"
 
 
 @dataclass(frozen=True)

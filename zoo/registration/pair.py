@@ -28,8 +28,9 @@ class RegistrationParams:
     max_rte: float = 2.0         # success: translation error below (m) ...
     max_rre: float = 5.0         # ... and rotation error below (deg)
     exact: bool | None = None    # match over all pairs (True), over candidates (False); None: the descriptor's way
-    turns: int = 4               # a scene-frame model describes b at this many quarter turns, keeps the one with
-                                 # the most RANSAC inliers (4: any heading; 1: headings agree within 45 deg)
+    turns: int = 4               # a scene-frame model describes b at this many of the quarter turns 0, +1, -1, 2
+                                 # (counter-clockwise) and keeps the one with the most RANSAC inliers (4: any
+                                 # heading; 1: both scans' scene directions taken alike, as along one drive)
 
     def __post_init__(self) -> None:
         for key in ("min_distance", "icp_voxel", "icp_distance"):
@@ -48,8 +49,8 @@ class Registration:
     into `keypoints_b`) with keypoints of a (`matches.b` into `keypoints_a`); `inliers` marks the matches
     within the RANSAC threshold after RANSAC's motion. `fitness` and `rmse`: the share of b's downsampled
     points within `icp_distance` of a's after `transform`, and their RMS distance (NaN without a motion).
-    `timings`: seconds per stage. `turn`: the quarter turn of b's patch frame that registered (0 but for
-    scene-frame models)."""
+    `timings`: seconds per stage. `turn`: the quarter turns (counter-clockwise, -1 to 2) of b's patch frame
+    that registered (0 but for scene-frame models)."""
 
     transform: np.ndarray
     ransac_transform: np.ndarray
@@ -106,6 +107,8 @@ def refine(a: Scan, b: Scan, motion: np.ndarray, params: RegistrationParams, icp
     return motion, float(fit.fitness), float(fit.inlier_rmse)
 
 
+TURN_ORDER = (0, 1, -1, 2)  # quarter turns of b's scene frame (counter-clockwise), nearest first
+
 # zoo.match's RANSAC (conf/match.yaml): keypoints of two scans metres apart lie up to a sampling leaf apart
 SCAN_RANSAC = RansacParams(threshold=0.6, edge_length=0.9, distance_check=True)
 
@@ -116,11 +119,11 @@ def register(d: Descriptor, a: Scan, b: Scan, keys: tuple[np.ndarray, np.ndarray
     (None: sampled as `d` samples them); `ransac_params` None: `SCAN_RANSAC`, as `zoo.match` uses. A scene-frame
     model tries `params.turns` quarter turns of b's frame (`Descriptor.describe_turns`)."""
     ransac_params, params = ransac_params or SCAN_RANSAC, params or RegistrationParams()
-    turns = params.turns if d.patch is not None and d.patch.frame == "scene" else 1
+    turns = TURN_ORDER[:params.turns if d.patch is not None and d.patch.frame == "scene" else 1]
     timings = dict.fromkeys(("describe", "match", "ransac"), 0.0)
     start = time.perf_counter()
     fa = d.describe(a, None if keys is None else keys[0])
-    fbs = d.describe_turns(b, None if keys is None else keys[1], range(turns))
+    fbs = d.describe_turns(b, None if keys is None else keys[1], turns)
     timings["describe"] = time.perf_counter() - start
     tries = []
     for fb in fbs:
@@ -130,9 +133,10 @@ def register(d: Descriptor, a: Scan, b: Scan, keys: tuple[np.ndarray, np.ndarray
         start = time.perf_counter()
         tries.append((m, *ransac(fb.keypoints[m.a], fa.keypoints[m.b], ransac_params)))
         timings["ransac"] += time.perf_counter() - start
-    turn = max(range(turns), key=lambda t: int(tries[t][2].sum()))
-    m, coarse, inliers = tries[turn]
+    best = max(range(len(turns)), key=lambda t: int(tries[t][2].sum()))
+    m, coarse, inliers = tries[best]
     start = time.perf_counter()
     motion, fitness, rmse = refine(a, b, coarse, params, icp=params.icp)
     timings["icp" if params.icp else "fitness"] = time.perf_counter() - start
-    return Registration(motion, coarse, fa.keypoints, fbs[turn].keypoints, m, inliers, fitness, rmse, timings, turn)
+    return Registration(motion, coarse, fa.keypoints, fbs[best].keypoints, m, inliers, fitness, rmse, timings,
+                        turns[best])
