@@ -54,9 +54,9 @@ def test_sampled_keypoints_are_the_data_pipelines(run, scans):
     np.testing.assert_array_equal(d.describe(scan).keypoints, scan.points[expected].astype(np.float64))
 
 
-def test_sampling_and_patches_share_one_estimate_of_the_surface_normals(scans, monkeypatch):
-    d = untrained("resnet8", "hinge", frame="surface")
-    scan = scans[0]
+@pytest.fixture
+def normal_estimates(monkeypatch) -> list:
+    """The calls to `surface_normals` made by patch extractors during the test."""
     calls = []
 
     def counted(*args):
@@ -64,6 +64,13 @@ def test_sampling_and_patches_share_one_estimate_of_the_surface_normals(scans, m
         return surface_normals(*args)
 
     monkeypatch.setattr(patches_module, "surface_normals", counted)
+    return calls
+
+
+def test_sampling_and_patches_share_one_estimate_of_the_surface_normals(scans, normal_estimates):
+    d = untrained("resnet8", "hinge", frame="surface")
+    scan = scans[0]
+    calls = normal_estimates
     sampled = d.describe(scan)
     assert len(calls) == 1 and len(sampled) > 50
     explicit = d.describe(scan, d.sample(scan.points, scan.intensity))
@@ -299,18 +306,11 @@ def test_keypoints_far_from_every_scan_point_are_warned_about(scans):
         d.describe(scan, scan.points[:4])
 
 
-def test_describe_turns_gives_describe_at_each_turn_from_one_estimate_of_the_normals(scans, monkeypatch):
+def test_describe_turns_gives_describe_at_each_turn_from_one_estimate_of_the_normals(scans, normal_estimates):
     d = untrained("resnet8", "hinge", frame="scene")
     scan = scans[0]
-    calls = []
-
-    def counted(*args):
-        calls.append(args)
-        return surface_normals(*args)
-
-    monkeypatch.setattr(patches_module, "surface_normals", counted)
     turned = d.describe_turns(scan, turns=[0, 1, -1, 3])
-    assert len(calls) == 1
+    assert len(normal_estimates) == 1
     np.testing.assert_array_equal(turned[2].descriptors, turned[3].descriptors)  # -1 and 3 quarter turns alike
     for turns, f in ((0, turned[0]), (1, turned[1])):
         np.testing.assert_array_equal(d.describe(scan, turns=turns).descriptors, f.descriptors)
