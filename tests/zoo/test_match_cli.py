@@ -76,6 +76,21 @@ def test_the_cli_registers_two_frames_of_a_bag(drive, tmp_path):
     assert json.loads((tmp_path / "run" / "metrics.json").read_text())["rte_m"] < 0.1
 
 
+@pytest.mark.slow
+def test_the_default_model_registers_a_scan_turned_by_a_yaw_at_the_right_quarter_turn(drive, tmp_path):
+    root, truth = drive
+    b = read_scan(root / "b.bin")
+    yaw = np.deg2rad(110.0)  # b's sensor mounted at another heading: its scene frame a quarter turn off
+    turn = np.eye(4)
+    turn[:2, :2] = [[np.cos(yaw), -np.sin(yaw)], [np.sin(yaw), np.cos(yaw)]]
+    write_bin(tmp_path / "b.bin", (b.points @ turn[:3, :3].T).astype(np.float32), b.intensity)
+    np.savetxt(tmp_path / "truth.txt", truth @ np.linalg.inv(turn))
+    res = _match(tmp_path, f"a={root / 'a.bin'}", f"b={tmp_path / 'b.bin'}", f"truth={tmp_path / 'truth.txt'}")
+    assert res.returncode == 0, res.stderr[-2000:]
+    metrics = json.loads((tmp_path / "run" / "metrics.json").read_text())
+    assert metrics["correct"] == 1 and metrics["rte_m"] < 0.1 and metrics["turn"] == 1
+
+
 def test_too_few_inliers_or_a_low_fitness_is_not_trusted():
     cfg = OmegaConf.create({"min_inliers": 12, "min_fitness": 0.3, "registration": {"icp_distance": 1.0}})
     keys = np.zeros((20, 3))
