@@ -16,8 +16,9 @@ from datamodules.scans.io import write_bin
 from datamodules.scans.rosbag import write_bag
 from datamodules.scans.synthetic.sequence import SyntheticSequence
 from tests.conftest import REPO
-from zoo.cli.match import against, correct, descriptor, distrust
+from zoo.cli.match import against, descriptor, distrust
 from zoo.descriptors.base import Matches
+from zoo.evaluation.registration import turned
 from zoo.registration.motion import RansacParams
 from zoo.registration.pair import SCAN_RANSAC, Registration, RegistrationParams
 
@@ -79,12 +80,9 @@ def test_the_cli_registers_two_frames_of_a_bag(drive, tmp_path):
 @pytest.mark.slow
 def test_the_default_model_registers_a_scan_turned_by_a_yaw_at_the_right_quarter_turn(drive, tmp_path):
     root, truth = drive
-    b = read_scan(root / "b.bin")
-    yaw = np.deg2rad(110.0)  # b's sensor mounted at another heading: its scene frame a quarter turn off
-    turn = np.eye(4)
-    turn[:2, :2] = [[np.cos(yaw), -np.sin(yaw)], [np.sin(yaw), np.cos(yaw)]]
-    write_bin(tmp_path / "b.bin", (b.points @ turn[:3, :3].T).astype(np.float32), b.intensity)
-    np.savetxt(tmp_path / "truth.txt", truth @ np.linalg.inv(turn))
+    b = turned(read_scan(root / "b.bin"), np.deg2rad(110.0))  # another heading: its scene frame a quarter turn off
+    write_bin(tmp_path / "b.bin", b.points, b.intensity)
+    np.savetxt(tmp_path / "truth.txt", truth @ b.pose)  # read_scan's pose is the identity, turned's its turn back
     res = _match(tmp_path, f"a={root / 'a.bin'}", f"b={tmp_path / 'b.bin'}", f"truth={tmp_path / 'truth.txt'}")
     assert res.returncode == 0, res.stderr[-2000:]
     metrics = json.loads((tmp_path / "run" / "metrics.json").read_text())
@@ -107,9 +105,10 @@ def test_too_few_inliers_or_a_low_fitness_is_not_trusted():
 
 def test_a_result_off_the_truth_is_reported_wrong_even_when_trusted():
     params = RegistrationParams()
-    assert correct((1.9, 4.9), params) and not correct((9.45, 0.7), params) and not correct((0.1, 5.0), params)
-    assert against((9.45, 0.7), "truth.txt", params) == ("against truth.txt: translation error 945.0 cm, rotation error 0.700 deg: "
-                                         "**wrong** (correct is under 2 m and 5 deg)")
+    assert params.correct(1.9, 4.9) and not params.correct(9.45, 0.7) and not params.correct(0.1, 5.0)
+    assert against((9.45, 0.7), "truth.txt", params) == (
+        "against truth.txt: translation error 945.0 cm, rotation error 0.700 deg: "
+        "**wrong** (correct is under 2 m and 5 deg)")
 
 
 @pytest.mark.slow

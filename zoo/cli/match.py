@@ -71,14 +71,9 @@ def distrust(r: Registration, cfg: DictConfig) -> str | None:
     return None
 
 
-def correct(errors: tuple[float, float], params: RegistrationParams) -> bool:
-    """Whether translation and rotation errors (m, deg) lie below the success bounds `zoo.register` counts by."""
-    return errors[0] < params.max_rte and errors[1] < params.max_rre
-
-
 def against(errors: tuple[float, float], truth: str, params: RegistrationParams) -> str:
     """The errors against the `truth` file and the verdict, in one line."""
-    verdict = "correct" if correct(errors, params) else "wrong"
+    verdict = "correct" if params.correct(*errors) else "wrong"
     return (f"against {truth}: translation error {100 * errors[0]:.1f} cm, rotation error {errors[1]:.3f} deg: "
             f"**{verdict}** (correct is under {params.max_rte:g} m and {params.max_rre:g} deg)")
 
@@ -100,7 +95,7 @@ def report(cfg: DictConfig, params: RegistrationParams, name: str, r: Registrati
              "transform (maps b's points into a's frame, `transform.txt`):\n", "```",
              np.array2string(r.transform, precision=5, suppress_small=True), "```\n"]
     if errors is not None:
-        metrics |= {"rte_m": errors[0], "rre_deg": errors[1], "correct": float(correct(errors, params))}
+        metrics |= {"rte_m": errors[0], "rre_deg": errors[1], "correct": float(params.correct(*errors))}
         lines.append(f"{against(errors, cfg.truth, params)}\n")
     lines += ["![alignment](alignment.png)\n", "![matches](matches.png)\n"]
     return metrics, "\n".join(lines)

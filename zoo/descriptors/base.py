@@ -179,8 +179,7 @@ class Descriptor(ABC):
     def _features(self, scan: ScanLike, keypoints: np.ndarray | None, turns: Sequence[int]) -> list[Features]:
         points, intensity = scan_arrays(scan)
         extractor = PatchExtractor(points, intensity, self.sampling_patch)  # sampling's cells and normals, reused
-        keys = (sample_keypoints(points, intensity, self.sampling_patch, self.keypoint_params, extractor)
-                if keypoints is None else check_keypoints(keypoints))
+        keys = self.sample(points, intensity, extractor) if keypoints is None else check_keypoints(keypoints)
         if keypoints is not None and len(keys):
             warn_far(points, keys, max(self.sampling_patch.cubes))
         if keypoints is None and not len(keys):
@@ -233,10 +232,10 @@ class Descriptor(ABC):
                 ia, ib, scores = candidate_matches(self._pair_scores, a, b, self.candidates, top_k, mutual)
         return Matches(ia.numpy(), ib.numpy(), scores.float().numpy())
 
-    def sample(self, points: np.ndarray, intensity: np.ndarray) -> np.ndarray:
+    def sample(self, points: np.ndarray, intensity: np.ndarray, extractor: PatchExtractor | None = None) -> np.ndarray:
         """Keypoints sampled as the training data does: uniform sampling, then at least `min_points`
-        points in the cube of `sampling_patch`."""
-        return sample_keypoints(points, intensity, self.sampling_patch, self.keypoint_params)
+        points in the cube of `sampling_patch` (`extractor`: this scan's, of `sampling_patch`, to reuse)."""
+        return sample_keypoints(points, intensity, self.sampling_patch, self.keypoint_params, extractor)
 
     @abstractmethod
     def _describe(self, extractor: PatchExtractor, keypoints: np.ndarray) -> np.ndarray:

@@ -50,7 +50,7 @@ class PairResult:
     turn: int = 0
 
     def success(self, params: RegistrationParams) -> bool:
-        return bool(self.rte < params.max_rte and self.rre < params.max_rre)
+        return params.correct(self.rte, self.rre)
 
 
 def register_pair(d: Descriptor, a: Scan, b: Scan, keys: tuple[np.ndarray, np.ndarray], truth: np.ndarray,

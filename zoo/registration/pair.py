@@ -41,6 +41,10 @@ class RegistrationParams:
         if self.turns not in (1, 2, 3, 4):
             raise DataError(f"registration.turns={self.turns}: must be 1, 2, 3 or 4 (quarter turns tried)")
 
+    def correct(self, rte: float, rre: float) -> bool:
+        """Whether a translation and a rotation error (m, deg) lie below `max_rte` and `max_rre`."""
+        return bool(rte < self.max_rte and rre < self.max_rre)
+
 
 @dataclass(frozen=True)
 class Registration:
