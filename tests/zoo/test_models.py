@@ -1,5 +1,6 @@
 import pytest
 import torch
+from torch.utils.flop_counter import FlopCounterMode
 
 from datamodules.errors import DataError
 from zoo.models.backbones.base import Backbone
@@ -29,6 +30,19 @@ def test_backbone_descriptor_sizes_and_gradients(name, in_channels):
 def test_densenet_is_the_smallest_backbone():
     counts = {n: sum(p.numel() for p in cls(2).parameters()) for n, (cls, _) in BACKBONES.items()}
     assert counts["densenet"] < min(counts["matchnet"], counts["resnet8"])
+
+
+def test_densenet_stem_stride_halves_the_flops_with_the_same_weights_and_descriptor():
+    def flops(net: DenseNet) -> int:
+        with FlopCounterMode(display=False) as counter:
+            assert net.eval()(torch.rand(1, 4, 64, 64)).shape == (1, 256)
+        return counter.get_total_flops()
+
+    paper, strided = DenseNet(4), DenseNet(4, stem_stride=2)
+    assert paper.state_dict().keys() == strided.state_dict().keys()
+    assert 0.45 < flops(strided) / flops(paper) < 0.5
+    with pytest.raises(DataError, match="backbone.stem_stride=3"):
+        DenseNet(4, stem_stride=3)
 
 
 def test_heads_score_and_loss():
