@@ -46,6 +46,7 @@ api:
   match_size: 1000
   whole_scan: 0.4     # and describe of every keypoint of a uniform sampling this fine (m)
   compile: false      # torch.compile the network (zoo.descriptors.inference)
+  backend: null       # torch | onnxruntime; null: the model's fastest here (zoo.descriptors.inference)
   ckpt: null          # a trained checkpoint or run; null: an untrained backbone + head (speed only)
   backbone: densenet
   head: metric
@@ -65,7 +66,7 @@ matching:
 inference:
   # The inference graph lever by lever (zoo/descriptors/inference.py) on random patches, FLOPs and share of the matmul peak;
   # with a checkpoint also FPR95 on the fixed test pairs of `data` by embedding path.
-  backbones: ${models.backbones}
+  backbones: ${models.backbones}  # names, or configs with options: [densenet,{name: densenet, stem_stride: 2}]
   heads: ${models.heads}
   patches: 4096
   batch: null       # patches per network call; null: this machine's plan (zoo.descriptors.inference.inference_plan)

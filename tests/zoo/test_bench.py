@@ -5,6 +5,9 @@ import sys
 import pytest
 
 from tests.conftest import REPO
+from zoo.benchmarks.inference import flops_per_patch
+from zoo.models.checkpoints import default_data_info
+from zoo.models.module import DescriptorModule
 
 
 def bench(tmp_path, *overrides):
@@ -36,11 +39,13 @@ def test_tables_suite_writes_the_papers_tables_and_marks_extrapolated_cells(tmp_
 
 @pytest.mark.slow
 def test_inference_suite_reports_each_lever(tmp_path):
-    res = bench(tmp_path, "suites=[inference]", "inference.backbones=[resnet8]", "inference.heads=[hinge]",
-                "inference.patches=128", "inference.compile=false", "inference.repeats=1")
+    res = bench(tmp_path, "suites=[inference]", "inference.backbones=[resnet8,{name: densenet, stem_stride: 2}]",
+                "inference.heads=[hinge]", "inference.patches=128", "inference.compile=false", "inference.repeats=1")
     assert res.returncode == 0, res.stderr[-3000:]
     metrics = json.loads((tmp_path / "metrics.json").read_text())
     assert metrics["inference/ResNet8+HingeHead/flops_per_patch"] > 1e6
+    strided = DescriptorModule({"name": "densenet", "stem_stride": 2}, {"name": "hinge"}, data=default_data_info())
+    assert metrics["inference/DenseNet+HingeHead (stem_stride=2)/flops_per_patch"] == flops_per_patch(strided)
     assert metrics["inference/ResNet8+HingeHead/share_of_peak"] > 0  # a measured ratio: no upper bound under load
     assert "+ BatchNorm folded" in (tmp_path / "report.md").read_text()
 

@@ -39,7 +39,7 @@ def run(cfg: DictConfig, data: DictConfig) -> tuple[dict[str, float], str]:
     points, intensity, what = _scan(cfg)
     keys = points[uniform_sample(points, cfg.keypoint_radius)].astype(np.float64)
     keys = keys[np.random.default_rng(0).choice(len(keys), min(cfg.keypoints, len(keys)), replace=False)]
-    options = {"compile": cfg.compile}
+    options = {"compile": cfg.compile, "backend": cfg.backend}
     d = Descriptor.load(cfg.ckpt, **options) if cfg.ckpt else untrained(cfg.backbone, cfg.head, **options)
     d.describe((points, intensity), keys[:64])  # JIT and oneDNN warm-up
     patch_s, codes = timed(lambda: d.patches(points, intensity, keys), cfg.repeats)

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 from torch.utils.flop_counter import FlopCounterMode
 
 from datamodules.patches import CHANNELS, decode
@@ -181,8 +181,11 @@ def run(cfg: DictConfig, data: DictConfig) -> tuple[dict[str, float], str]:
     precision = "bf16" if bf16 else "fp32"
     sections = []
     for backbone in cfg.backbones:
+        spec = {"name": backbone} if isinstance(backbone, str) else OmegaConf.to_container(backbone)
+        options = ", ".join(f"{k}={v}" for k, v in spec.items() if k != "name")
         for head in cfg.heads:
-            module = DescriptorModule({"name": backbone}, {"name": head}, data=default_data_info()).eval()
+            module = DescriptorModule(spec, {"name": head}, data=default_data_info()).eval()
+            label = f"{module.name} ({options})" if options else module.name
             codes = random_codes(cfg.patches, module.hparams.in_channels)
             flops = flops_per_patch(module)
             rows = levers(module, codes, cfg, bf16)
@@ -190,17 +193,17 @@ def run(cfg: DictConfig, data: DictConfig) -> tuple[dict[str, float], str]:
             torch_rows = [row for row in rows if not row[0].startswith("ONNX")]
             best_step, best, _ = max(torch_rows, key=lambda row: row[1])
             share = flops * best / peaks[precision]
-            metrics |= {f"inference/{module.name}/flops_per_patch": flops,
-                        f"inference/{module.name}/baseline_per_s": base,
-                        f"inference/{module.name}/best_per_s": best, f"inference/{module.name}/speedup": best / base,
-                        f"inference/{module.name}/share_of_peak": share}
+            metrics |= {f"inference/{label}/flops_per_patch": flops,
+                        f"inference/{label}/baseline_per_s": base,
+                        f"inference/{label}/best_per_s": best, f"inference/{label}/speedup": best / base,
+                        f"inference/{label}/share_of_peak": share}
             lines = []
             for i, (name, rate, error) in enumerate(rows):
                 before = f"{rate / rows[i - 1][1]:.2f}x" if name.startswith("+") else "—"
                 lines.append(f"| {name} | {rate:,.0f} | {before} | {rate / base:.2f}x | "
                              f"{100 * flops * rate / peaks[precision]:.0f} % | {error:.1e} |")
             fastest = best_step.lstrip("+ ")
-            sections.append(f"### {module.name}: {flops / 1e6:.1f} MFLOP per patch; fastest torch path ({fastest}) "
+            sections.append(f"### {label}: {flops / 1e6:.1f} MFLOP per patch; fastest torch path ({fastest}) "
                             f"{flops * best / 1e9:.0f} GFLOP/s = {100 * share:.0f} % of the {precision} matmul peak\n\n"
                             "| step | descriptors/s | vs step before | vs baseline | of the peak | max difference "
                             "(relative) |\n|---|---|---|---|---|---|\n" + "\n".join(lines) + "\n")

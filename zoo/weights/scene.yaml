@@ -1,21 +1,22 @@
 name: scene
-summary: 'DenseNet + metric head over a 1.6 m and a 4 m cube in the scene frame (one
-  direction per scan: its dominant wall direction), trained on wide baselines with
-  near misses: for registering scans metres apart, at any heading'
-command: python -m zoo.train experiment=wide data.patch.frame=scene
-commit: 87aa70f0b07cb172c6463557e8443b2cc72ffad0
+summary: 'DenseNet (its stem at stride 2, half the FLOPs) + metric head over a 1.6
+  m and a 4 m cube in the scene frame (one direction per scan: its dominant wall direction),
+  trained on wide baselines with near misses: for registering scans metres apart,
+  at any heading'
+command: python -m zoo.train experiment=wide data.patch.frame=scene backbone.stem_stride=2
+commit: be7fa2049de726808f094d1f0809af23903365cb
 data: data=synthetic (sensor hdl64e), 7 training and validation sequences
 licence: simulated by this project (MIT)
 trained:
-  seconds: 547.6877417599972
+  seconds: 619.753390788
   machine: AMD EPYC, 2 threads
-  date: '2026-12-22T12:49:03+00:00'
+  date: '2026-12-22T16:17:46+00:00'
 fpr95:
-  simulated_test: 0.0137
-  real_hdl64e_drive: 0.0127
-  real_hdl32e_pair: 0.002
-  simulated_wide_near_miss: 0.2005
-  real_hdl64e_drive_wide_near_miss: 0.236
+  simulated_test: 0.0171
+  real_hdl64e_drive: 0.0143
+  real_hdl32e_pair: 0.003
+  simulated_wide_near_miss: 0.1981
+  real_hdl64e_drive_wide_near_miss: 0.2491
 storage: float16
 model:
   backbone:
@@ -25,6 +26,7 @@ model:
     block_layers: 2
     bottleneck_channels: 4
     dropout: 0.2
+    stem_stride: 2
   head:
     name: metric
     hidden:
