@@ -123,21 +123,23 @@ class _Cells:
         self.weight = np.ascontiguousarray(weight[order], np.float64)
         self.isum = np.ascontiguousarray(isum[order], np.float64)
 
-    def run(self, keypoints: np.ndarray, directions: np.ndarray, counts_only: bool) -> tuple[np.ndarray, np.ndarray]:
+    def run(self, keypoints: np.ndarray, directions: np.ndarray, counts_only: bool, out: np.ndarray | None = None,
+            channel: int = 0) -> tuple[np.ndarray, np.ndarray]:
         """uint8 (K, 2, R, R) patches with depth along `directions` (K, 2) (R = 1 when `counts_only`) and
-        points per cube (K,)."""
+        points per cube (K,); with `out` (K, C, R, R, zeros) the patches are written into its channels
+        `channel` and `channel + 1` instead, and `out` is returned."""
         params = self.params
-        # Visit keypoints in bucket order, so neighbouring cubes read the same cells from cache.
+        # Visit keypoints in bucket order, so neighbouring cubes read the same cells from cache; each patch is
+        # written at its keypoint's own row.
         order = np.argsort(_pack(np.floor(keypoints / (self.cube / BUCKETS_PER_EDGE)).astype(np.int64)))
         res = 1 if counts_only else params.resolution
-        out = np.zeros((len(keypoints), 2, res, res), np.uint8)
+        if out is None:
+            out = np.zeros((len(keypoints), 2, res, res), np.uint8)
         counts = np.zeros(len(keypoints), np.int64)
         _extract(self.centroid, self.weight, self.isum, self.bucket_keys, self.bucket_starts,
                  np.ascontiguousarray(keypoints[order]), np.ascontiguousarray(directions[order], np.float64),
-                 self.cube, params.resolution, counts_only, out, counts)
-        unsort = np.empty_like(order)
-        unsort[order] = np.arange(len(order))
-        return out[unsort], counts[unsort]
+                 order, self.cube, params.resolution, counts_only, out, channel, counts)
+        return out, counts
 
 
 class PatchExtractor:
@@ -194,10 +196,12 @@ class PatchExtractor:
         points per `cube_size` cube (K,)."""
         keypoints = np.asarray(keypoints, np.float64).reshape(-1, 3)
         directions = self.directions(keypoints)[0]
-        runs = [self._at(cube).run(keypoints, directions, False) for cube in self.params.cubes]
-        patches = np.concatenate([codes for codes, _ in runs], axis=1)
+        res = self.params.resolution
+        patches = np.zeros((len(keypoints), 2 * len(self.params.cubes), res, res), np.uint8)
+        counts = [self._at(cube).run(keypoints, directions, False, patches, 2 * i)[1]
+                  for i, cube in enumerate(self.params.cubes)]
         if 1.0 in self.params.scales:  # that pass counted the points of the cube_size cube
-            return patches, runs[self.params.scales.index(1.0)][1]
+            return patches, counts[self.params.scales.index(1.0)]
         return patches, self.counts(keypoints)
 
     def counts(self, keypoints: np.ndarray) -> np.ndarray:
@@ -230,21 +234,22 @@ def decode(codes: np.ndarray, channels: tuple[str, ...] = CHANNELS) -> np.ndarra
 
 
 @numba.njit(parallel=True, cache=True)
-def _extract(centroid, weight, isum, bucket_keys, bucket_starts, keypoints, directions, cube, res, counts_only,
-             out, counts):
-    """All keypoints in parallel chunks; each chunk reuses one accumulator, clearing only touched voxels."""
+def _extract(centroid, weight, isum, bucket_keys, bucket_starts, keypoints, directions, rows, cube, res, counts_only,
+             out, channel, counts):
+    """All keypoints in parallel chunks; each chunk reuses one accumulator, clearing only touched voxels.
+    Keypoint k's patch goes to out[rows[k], channel:channel + 2] and its count to counts[rows[k]]."""
     chunks = min(len(keypoints), 64)
     for c in numba.prange(chunks):
         acc = np.zeros((3, res, res), np.float32)
         touched = np.empty(res * res, np.int64)
         for k in range(c, len(keypoints), chunks):
-            _one(centroid, weight, isum, bucket_keys, bucket_starts, keypoints, directions, k, cube, res,
-                 counts_only, out, counts, acc, touched)
+            _one(centroid, weight, isum, bucket_keys, bucket_starts, keypoints, directions, k, rows[k], cube, res,
+                 counts_only, out, channel, counts, acc, touched)
 
 
 @numba.njit(cache=True)
-def _one(centroid, weight, isum, bucket_keys, bucket_starts, keypoints, directions, k, cube, res, counts_only,
-         out, counts, acc, touched):
+def _one(centroid, weight, isum, bucket_keys, bucket_starts, keypoints, directions, k, row_out, cube, res,
+         counts_only, out, channel, counts, acc, touched):
     half = cube / 2.0
     scale = res / cube
     kx, ky, kz = keypoints[k, 0], keypoints[k, 1], keypoints[k, 2]
@@ -287,14 +292,14 @@ def _one(centroid, weight, isum, bucket_keys, bucket_starts, keypoints, directio
                     acc[1, row, col] += w * depth
                     acc[2, row, col] += isum[j]
                 i += 1
-    counts[k] = int(round(total))
+    counts[row_out] = int(round(total))
     for t in range(n_touched):
         row, col = touched[t] // res, touched[t] % res
         w = acc[0, row, col]
         d = min(max(acc[1, row, col] / w / cube + 0.5, 0.0), 1.0)
         i = min(max(acc[2, row, col] / w, 0.0), 1.0)
-        out[k, 0, row, col] = 1 + int(round(d * 254.0))
-        out[k, 1, row, col] = 1 + int(round(i * 254.0))
+        out[row_out, channel, row, col] = 1 + int(round(d * 254.0))
+        out[row_out, channel + 1, row, col] = 1 + int(round(i * 254.0))
         acc[0, row, col] = 0.0
         acc[1, row, col] = 0.0
         acc[2, row, col] = 0.0
