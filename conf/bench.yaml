@@ -66,7 +66,7 @@ matching:
 inference:
   # The inference graph lever by lever (zoo/descriptors/inference.py) on random patches, FLOPs and share of the matmul peak;
   # with a checkpoint also FPR95 on the fixed test pairs of `data` by embedding path.
-  backbones: ${models.backbones}  # names, or configs with options: [densenet,{name: densenet, stem_stride: 2}]
+  backbones: ${models.backbones}  # names, or configs with options: [{name: densenet, stem_stride: 2}]
   heads: ${models.heads}
   patches: 4096
   batch: null       # patches per network call; null: this machine's plan (zoo.descriptors.inference.inference_plan)
@@ -108,4 +108,4 @@ realism:
 hydra:
   help:
     header: |-
-      python -m zoo.bench suites=[simulator,icp,patches,models,handcrafted,api,inference,tables,cache,realism]
+      python -m zoo.bench suites=[simulator,icp,patches,models,handcrafted,api,matching,inference,tables,cache,realism]

@@ -40,8 +40,9 @@ mining:                  # in-batch hard negatives beside the pairs (zoo/models/
 hydra:
   help:
     header: |-
-      python -m zoo.train [backbone=densenet|matchnet|resnet8] [head=metric|hinge] [data=...] [experiment=paper|sampled|long]
-        (-m experiment=ablation: the ablation's three runs)
+      python -m zoo.train [backbone=densenet|matchnet|resnet8] [head=metric|hinge] [data=...]
+        [experiment=paper|sampled|long|wide] (-m experiment=ablation: the ablation's three runs;
+        experiment=wide data.patch.frame=scene backbone.stem_stride=2: the pretrained scene model)
       (backbone=towers, a network per cube, needs two or more scales, as the default's [1, 2.5]; head=towers, a
       head per tower, needs backbone=towers)
       The default: one network over the paper's 1.6 m cube and a 4 m cube around each keypoint (data.patch.scales),

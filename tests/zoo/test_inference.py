@@ -156,3 +156,16 @@ def test_backbones_faster_through_onnxruntime_default_to_it_in_fp32():
     assert inference_plan(cpu, "fp32", backend="torch", fp32_backend="onnxruntime").backend == "torch"
     assert trained_like("resnet8", "hinge").backbone.fp32_backend == "onnxruntime"
     assert trained_like("densenet", "metric").backbone.fp32_backend == "torch"
+
+
+def test_the_export_cache_tells_networks_apart_that_differ_only_in_a_layer():
+    pytest.importorskip("onnxscript", reason="exporting to ONNX needs the extra: pip install '.[export]'")
+    graphs = []
+    for stride in (1, 2):
+        torch.manual_seed(0)  # the same weights: a stride changes no weight and no line of the traced code
+        module = DescriptorModule({"name": "densenet", "stem_stride": stride}, {"name": "hinge"},
+                                  data=default_data_info()).eval()
+        graphs.append(inference_graph(module, torch.float32))
+    assert graphs[0].code == graphs[1].code
+    example = torch.zeros(4, 2, 64, 64)
+    assert onnx.graph_key(graphs[0], example) != onnx.graph_key(graphs[1], example)

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 import torch
 from hydra import compose, initialize_config_dir
+from omegaconf import OmegaConf
 
 from datamodules.errors import DataError
 from datamodules.patches import PatchParams
@@ -47,7 +48,8 @@ def test_a_cards_command_composes_to_its_model(name):
     overrides = shlex.split(card.command)[3:]  # after `python -m zoo.train`
     with initialize_config_dir(str(REPO / "conf"), version_base="1.3"):
         cfg = compose("train", overrides=overrides)
-    assert cfg.backbone.name == card.model["backbone"]["name"] and cfg.head.name == card.model["head"]["name"]
+    composed = {key: OmegaConf.to_container(cfg[key], resolve=True) for key in ("backbone", "head")}
+    assert repr(DescriptorModule(**{**card.model, **composed})) == repr(DescriptorModule(**card.model))  # every layer
     assert PatchParams(**{k: tuple(v) if k == "scales" else v for k, v in cfg.data.patch.items()}) == card.patch
 
 

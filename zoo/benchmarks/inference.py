@@ -181,7 +181,7 @@ def run(cfg: DictConfig, data: DictConfig) -> tuple[dict[str, float], str]:
     precision = "bf16" if bf16 else "fp32"
     sections = []
     for backbone in cfg.backbones:
-        spec = {"name": backbone} if isinstance(backbone, str) else OmegaConf.to_container(backbone)
+        spec = {"name": backbone} if isinstance(backbone, str) else OmegaConf.to_container(backbone, resolve=True)
         options = ", ".join(f"{k}={v}" for k, v in spec.items() if k != "name")
         for head in cfg.heads:
             module = DescriptorModule(spec, {"name": head}, data=default_data_info()).eval()

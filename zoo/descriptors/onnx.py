@@ -72,10 +72,10 @@ def cache_dir() -> Path:
 
 
 def graph_key(graph: nn.Module, example: torch.Tensor) -> str:
-    """A digest of everything the export depends on: torch's version, the graph's code, its weights and the
-    input's shape after the batch dimension."""
+    """A digest of everything the export depends on: torch's version, the graph's code and layers (a stride
+    lives in a layer, not in the code), its weights and the input's shape after the batch dimension."""
     versions = " ".join(version(name) for name in ("torch", "onnx", "onnxscript"))
-    digest = hashlib.sha1(f"{versions} {graph.code if hasattr(graph, 'code') else graph} "
+    digest = hashlib.sha1(f"{versions} {graph.code if hasattr(graph, 'code') else ''} {graph!r} "
                           f"{tuple(example.shape[1:])}".encode())
     for name, tensor in graph.state_dict().items():
         digest.update(name.encode())

@@ -44,7 +44,8 @@ class DenseNet(Backbone):
             nn.Conv2d(in_channels, stem_channels, 3, padding=1, bias=False), nn.BatchNorm2d(stem_channels),
             nn.ReLU(inplace=True),
             nn.Conv2d(stem_channels, stem_channels, 3, stride=stem_stride, padding=1, bias=False),
-            nn.BatchNorm2d(stem_channels), nn.ReLU(inplace=True), nn.AvgPool2d(2) if stem_stride == 1 else nn.Identity(),
+            nn.BatchNorm2d(stem_channels), nn.ReLU(inplace=True),
+            nn.AvgPool2d(2) if stem_stride == 1 else nn.Identity(),
             dense_block(stem_channels, block_layers, growth_rate, dropout), nn.AvgPool2d(2),
             dense_block(c1, block_layers, growth_rate, dropout), nn.AvgPool2d(2),
             nn.BatchNorm2d(c2), nn.ReLU(inplace=True))
