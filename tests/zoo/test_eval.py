@@ -109,9 +109,13 @@ def test_eval_on_a_tiny_generated_set_writes_all_its_files(handcrafted, trained,
     assert f"\nCheckpoints: {MODEL} `{run / 'checkpoints' / 'best.ckpt'}`.\n" in report
 
 
-def test_missing_or_foreign_checkpoint(tmp_path):
+def test_a_missing_checkpoint_is_one_line(tmp_path):
     res = _run("zoo.eval", f"ckpts=[{tmp_path / 'nope.ckpt'}]", f"hydra.run.dir={tmp_path / 'a'}")
     assert res.returncode == 2 and "checkpoint not found" in res.stderr and "Traceback" not in res.stderr
+
+
+@pytest.mark.slow  # the refusal itself: test_api.py, in-process
+def test_a_foreign_checkpoint_is_one_line(tmp_path):
     bad = tmp_path / "bad.ckpt"
     torch.save({"hyper_parameters": {"backbone": {"_target_": "zoo.models.backbones.resnet8.ResNet8"},
                                      "head": {"_target_": "zoo.models.heads.metric.MetricHead"}},
